@@ -26,7 +26,9 @@ pub struct SensorSample {
 impl SensorSample {
     /// True when every value is finite.
     pub fn is_finite(&self) -> bool {
-        self.joint_angle_rad.0.iter()
+        self.joint_angle_rad
+            .0
+            .iter()
             .chain(&self.joint_velocity_rad_s.0)
             .chain(&self.gyro_rad_s)
             .chain(&self.accel_m_s2)

@@ -287,10 +287,7 @@ mod tests {
         let whole = frame_of(&ClientMsg::Ping(5));
         let mut codec = ServerCodec::default();
         let mut buf = BytesMut::from(&whole[..whole.len() - 1]);
-        assert!(matches!(
-            codec.decode_eof(&mut buf),
-            Err(CodecError::Decode(DecodeError::Truncated { .. }))
-        ));
+        assert!(matches!(codec.decode_eof(&mut buf), Err(CodecError::Decode(DecodeError::Truncated { .. }))));
     }
 
     #[test]

@@ -186,11 +186,7 @@ pub struct UnknownJoint(pub String);
 impl FromStr for Joint {
     type Err = UnknownJoint;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Joint::ALL
-            .iter()
-            .copied()
-            .find(|j| j.name() == s)
-            .ok_or_else(|| UnknownJoint(s.to_owned()))
+        Joint::ALL.iter().copied().find(|j| j.name() == s).ok_or_else(|| UnknownJoint(s.to_owned()))
     }
 }
 

@@ -454,7 +454,11 @@ impl Validate for Push {
         all_finite("push.force_n", &self.force_n)?;
         let norm = self.force_n.iter().map(|f| f * f).sum::<f64>().sqrt();
         if norm > MAX_PUSH_FORCE_N {
-            return Err(ValueError::OutOfRange { field: "push.force_n (magnitude)", value: norm, allowed: "0..=100 N" });
+            return Err(ValueError::OutOfRange {
+                field: "push.force_n (magnitude)",
+                value: norm,
+                allowed: "0..=100 N",
+            });
         }
         if self.duration_us == 0 || self.duration_us > MAX_PUSH_DURATION_US {
             return Err(ValueError::OutOfRange {

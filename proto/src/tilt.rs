@@ -147,11 +147,7 @@ mod tests {
     use super::*;
 
     fn upright_accel(roll: f64, pitch: f64) -> [f64; 3] {
-        [
-            -GRAVITY_M_S2 * pitch.sin(),
-            GRAVITY_M_S2 * roll.sin() * pitch.cos(),
-            GRAVITY_M_S2 * roll.cos() * pitch.cos(),
-        ]
+        [-GRAVITY_M_S2 * pitch.sin(), GRAVITY_M_S2 * roll.sin() * pitch.cos(), GRAVITY_M_S2 * roll.cos() * pitch.cos()]
     }
 
     #[test]

@@ -1,1 +1,194 @@
-fn main() {}
+//! `robot-server`: the HOAP-2 robot server daemon and its benchmarks.
+//!
+//! `robot-server` (or `robot-server run`) starts the server; `bench-loop`, `bench-rtt` and
+//! `bench-tilt` measure it and print one JSON object as their last line.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use robot_server::config::{BackendChoice, Config};
+use robot_server::{Server, bench, systemd};
+use tracing_subscriber::EnvFilter;
+
+#[derive(Parser)]
+#[command(name = "robot-server", version, about = "HOAP-2 robot server: 1 ms real-time loop and TCP relay")]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Args, Clone, Default)]
+struct RunArgs {
+    /// Configuration file (default: the built-in config/robot-server.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Listen address, overriding `server.listen`.
+    #[arg(long, value_name = "ADDR")]
+    listen: Option<SocketAddr>,
+    /// Backend, overriding `backend.kind`.
+    #[arg(long, value_enum)]
+    backend: Option<BackendChoice>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the server (the default).
+    Run(RunArgs),
+    /// Check a configuration file and print it as understood.
+    CheckConfig {
+        /// The file.
+        file: PathBuf,
+    },
+    /// Run the loop alone with the mock backend and report wake-up lateness.
+    BenchLoop {
+        /// Duration (s).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// SCHED_FIFO priority (0: normal scheduling).
+        #[arg(long, default_value_t = 80)]
+        priority: u8,
+        /// Pin the loop to this CPU.
+        #[arg(long)]
+        cpu: Option<u16>,
+    },
+    /// Measure the command-to-applied round trip over loopback with the mock backend.
+    BenchRtt {
+        /// Duration (s).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// SCHED_FIFO priority (0: normal scheduling).
+        #[arg(long, default_value_t = 80)]
+        priority: u8,
+    },
+    /// Measure the tilt estimators' drift on the mock's biased, noisy gyro.
+    BenchTilt {
+        /// Robot time (minutes).
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+    },
+}
+
+fn check_duration(name: &str, value: f64, max: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0 && value <= max) {
+        bail!("--{name} must be a number in (0, {max}], got {value}");
+    }
+    Ok(())
+}
+
+fn check_priority(priority: u8) -> Result<()> {
+    if priority > 99 {
+        bail!("--priority must be 0..=99 (0: normal scheduling), got {priority}");
+    }
+    Ok(())
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
+    println!("{}", serde_json::to_string(value)?);
+    Ok(())
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start the tokio runtime")
+}
+
+fn load_config(args: &RunArgs) -> Result<Config> {
+    let mut config = match &args.config {
+        Some(path) => Config::load(path)?,
+        None => Config::default_config()?,
+    };
+    if let Some(listen) = args.listen {
+        config.server.listen = listen;
+    }
+    if let Some(backend) = args.backend {
+        config.backend.kind = backend;
+    }
+    config.validate()?;
+    Ok(config)
+}
+
+async fn shutdown_signal() -> Result<()> {
+    use tokio::signal::unix::{SignalKind, signal};
+    let mut term = signal(SignalKind::terminate()).context("cannot watch SIGTERM")?;
+    tokio::select! {
+        r = tokio::signal::ctrl_c() => r.context("cannot watch SIGINT")?,
+        _ = term.recv() => {}
+    }
+    Ok(())
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    let config = load_config(&args)?;
+    if !config.server.listen.ip().is_loopback() && config.server.token.is_none() {
+        tracing::warn!(
+            "listening on {} without a token: anyone who can reach this port can command the robot",
+            config.server.listen
+        );
+    }
+    runtime()?.block_on(async {
+        let server = Server::start(config.clone()).await.context("cannot start the robot server")?;
+        for refusal in &server.rt_grant().refusals {
+            tracing::warn!("{refusal}");
+        }
+        let rt = server.rt_grant().status;
+        let summary = format!(
+            "listening on {}, backend {:?}, period {} µs, SCHED_FIFO {}, memory {}",
+            server.local_addr(),
+            config.backend.kind,
+            config.rt.period_us,
+            rt.fifo_priority.map_or("refused".to_owned(), |p| p.to_string()),
+            if rt.memory_locked { "locked" } else { "not locked" },
+        );
+        tracing::info!("{summary}");
+        systemd::notify_ready(&summary);
+        let watchdog = systemd::spawn_watchdog(server.shared().clone());
+        shutdown_signal().await?;
+        tracing::info!("stopping");
+        systemd::notify_stopping();
+        if let Some(w) = watchdog {
+            w.abort();
+        }
+        server.shutdown().await;
+        Ok(())
+    })
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match cli.command.unwrap_or(Command::Run(cli.run)) {
+        Command::Run(args) => run(args),
+        Command::CheckConfig { file } => {
+            let config = Config::load(&file)?;
+            println!("{config:#?}");
+            Ok(())
+        }
+        Command::BenchLoop { seconds, priority, cpu } => {
+            check_duration("seconds", seconds, 3600.0)?;
+            check_priority(priority)?;
+            let (report, refusals) = bench::loop_timing::run(seconds, priority, cpu)?;
+            for r in refusals {
+                tracing::warn!("{r}");
+            }
+            print_json(&report)
+        }
+        Command::BenchRtt { seconds, priority } => {
+            check_duration("seconds", seconds, 3600.0)?;
+            check_priority(priority)?;
+            let report = runtime()?.block_on(bench::rtt::run(seconds, priority))?;
+            print_json(&report)
+        }
+        Command::BenchTilt { minutes } => {
+            check_duration("minutes", minutes, 600.0)?;
+            let report = bench::tilt_drift::run(minutes, &bench::tilt_drift::DriftSetup::default());
+            print_json(&report)
+        }
+    }
+}

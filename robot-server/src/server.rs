@@ -1,0 +1,161 @@
+//! Assembles a running server: backend, loop thread, telemetry pump and TCP relay.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use bytes::Bytes;
+use proto::backend::{Backend, BackendError};
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+
+use crate::backend::{self, BuildError};
+use crate::config::Config;
+use crate::link::{Shared, link};
+use crate::relay::{self, Relay, RelayParts, pump};
+use crate::rt::clock::MonotonicClock;
+use crate::rt::sched::RtGrant;
+use crate::rt::{self, LoopParams, RtLoop};
+
+/// Why the server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// The backend could not be made.
+    #[error(transparent)]
+    Backend(#[from] BuildError),
+    /// The backend's first sensor read failed.
+    #[error("the backend's first sensor read failed: {0}")]
+    FirstRead(#[from] BackendError),
+    /// The listen address could not be bound.
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        /// The address.
+        addr: SocketAddr,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A thread could not be started.
+    #[error("cannot start a server thread: {0}")]
+    Thread(std::io::Error),
+}
+
+/// A running server. Dropping it stops the loop; [`Server::shutdown`] also waits for it.
+pub struct Server {
+    local_addr: SocketAddr,
+    relay: Arc<Relay>,
+    shared: Arc<Shared>,
+    grant: RtGrant,
+    loop_thread: Option<std::thread::JoinHandle<Box<dyn Backend>>>,
+    pump_thread: Option<std::thread::JoinHandle<()>>,
+    accept: tokio::task::JoinHandle<()>,
+}
+
+impl Server {
+    /// Starts the server with the backend `config` selects.
+    pub async fn start(config: Config) -> Result<Server, StartError> {
+        let backend = backend::build(&config)?;
+        Server::start_with(config, backend).await
+    }
+
+    /// Starts the server with a given backend (tests use their own).
+    pub async fn start_with(config: Config, backend: Box<dyn Backend>) -> Result<Server, StartError> {
+        let addr = config.server.listen;
+        let listener = TcpListener::bind(addr).await.map_err(|source| StartError::Bind { addr, source })?;
+        let local_addr = listener.local_addr().map_err(|source| StartError::Bind { addr, source })?;
+
+        let clock = MonotonicClock::new();
+        let (mut loop_link, relay_link) = link(config.rt.request_queue);
+        let shared = relay_link.shared.clone();
+        let (frame_tx, frame_rx) = watch::channel(Bytes::new());
+        let relay = Relay::new(
+            config.server.clone(),
+            RelayParts {
+                period_us: config.rt.period_us,
+                backend: backend.kind(),
+                capabilities: backend.capabilities(),
+                requests: relay_link.requests,
+                frames: frame_rx,
+                clock,
+                shared: shared.clone(),
+            },
+        );
+        let pump =
+            pump::spawn(relay_link.events, relay_link.frames, frame_tx, relay.clone()).map_err(StartError::Thread)?;
+        loop_link.waker = Some(pump.thread().clone());
+        let params = LoopParams {
+            period_us: config.rt.period_us,
+            calibration_ms: config.rt.calibration_ms,
+            watchdog_timeout_ms: config.server.watchdog_timeout_ms,
+            tilt: config.tilt,
+        };
+        let rt_loop = match RtLoop::new(backend, clock, loop_link, params) {
+            Ok(l) => l,
+            Err(e) => {
+                shared.request_stop();
+                return Err(e.into());
+            }
+        };
+        let thread = match rt::spawn(rt_loop, &config.rt) {
+            Ok(t) => t,
+            Err(e) => {
+                shared.request_stop();
+                return Err(StartError::Thread(e));
+            }
+        };
+        let accept = tokio::spawn(relay::serve(listener, relay.clone()));
+        Ok(Server {
+            local_addr,
+            relay,
+            shared,
+            grant: thread.grant,
+            loop_thread: Some(thread.handle),
+            pump_thread: Some(pump),
+            accept,
+        })
+    }
+
+    /// The address the server listens on (with the real port when 0 was configured).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local_addr
+    }
+
+    /// The loop's counters.
+    pub fn shared(&self) -> &Arc<Shared> {
+        &self.shared
+    }
+
+    /// What the operating system granted the loop thread.
+    pub fn rt_grant(&self) -> &RtGrant {
+        &self.grant
+    }
+
+    /// The server's status now.
+    pub fn status(&self) -> proto::msg::StatusReport {
+        self.relay.status_report()
+    }
+
+    /// Stops accepting, stops the loop and the pump, and returns the backend.
+    pub async fn shutdown(mut self) -> Option<Box<dyn Backend>> {
+        self.accept.abort();
+        self.shared.request_stop();
+        let loop_thread = self.loop_thread.take();
+        let pump_thread = self.pump_thread.take();
+        tokio::task::spawn_blocking(move || {
+            let backend = loop_thread.and_then(|h| h.join().ok());
+            if let Some(p) = pump_thread {
+                p.thread().unpark();
+                let _ = p.join();
+            }
+            backend
+        })
+        .await
+        .ok()
+        .flatten()
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        self.accept.abort();
+        self.shared.request_stop();
+    }
+}
