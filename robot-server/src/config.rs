@@ -100,6 +100,9 @@ pub struct RtConfig {
     pub period_us: u32,
     /// SCHED_FIFO priority 1–99; 0 keeps normal scheduling.
     pub priority: u8,
+    /// SCHED_FIFO priority of the relay's threads (the telemetry pump and the tokio workers),
+    /// below `priority`; 0 keeps them at normal scheduling.
+    pub relay_priority: u8,
     /// Lock all memory with `mlockall`.
     pub lock_memory: bool,
     /// Pin the loop thread to this CPU.
@@ -231,6 +234,9 @@ impl Config {
         let r = &self.rt;
         check("rt.period_us", r.period_us, 100, 100_000, "µs")?;
         check("rt.priority", r.priority, 0, 99, "")?;
+        if r.relay_priority > 0 && r.relay_priority >= r.priority {
+            return Err(invalid("rt.relay_priority", "must be below rt.priority, or 0 for normal scheduling"));
+        }
         check("rt.calibration_ms", r.calibration_ms, 0, 60_000, "ms")?;
         check("rt.request_queue", r.request_queue, 8, 65_536, "entries")?;
         let min_watchdog_ms = (2 * r.period_us).div_ceil(1000);

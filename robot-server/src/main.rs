@@ -64,6 +64,9 @@ enum Command {
         /// SCHED_FIFO priority (0: normal scheduling).
         #[arg(long, default_value_t = 80)]
         priority: u8,
+        /// SCHED_FIFO priority of the relay threads, below --priority (0: normal scheduling).
+        #[arg(long, default_value_t = 0)]
+        relay_priority: u8,
     },
     /// Measure the tilt estimators' drift on the mock's biased, noisy gyro.
     BenchTilt {
@@ -92,8 +95,8 @@ fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     Ok(())
 }
 
-fn runtime() -> Result<tokio::runtime::Runtime> {
-    tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start the tokio runtime")
+fn runtime(relay_priority: u8) -> Result<tokio::runtime::Runtime> {
+    robot_server::server::relay_runtime(relay_priority).context("cannot start the tokio runtime")
 }
 
 fn load_config(args: &RunArgs) -> Result<Config> {
@@ -129,7 +132,7 @@ fn run(args: RunArgs) -> Result<()> {
             config.server.listen
         );
     }
-    runtime()?.block_on(async {
+    runtime(config.rt.relay_priority)?.block_on(async {
         let server = Server::start(config.clone()).await.context("cannot start the robot server")?;
         for refusal in &server.rt_grant().refusals {
             tracing::warn!("{refusal}");
@@ -179,10 +182,13 @@ fn main() -> Result<()> {
             }
             print_json(&report)
         }
-        Command::BenchRtt { seconds, priority } => {
+        Command::BenchRtt { seconds, priority, relay_priority } => {
             check_duration("seconds", seconds, 3600.0)?;
             check_priority(priority)?;
-            let report = runtime()?.block_on(bench::rtt::run(seconds, priority))?;
+            if relay_priority > 0 && relay_priority >= priority {
+                bail!("--relay-priority must be below --priority");
+            }
+            let report = runtime(relay_priority)?.block_on(bench::rtt::run(seconds, priority, relay_priority))?;
             print_json(&report)
         }
         Command::BenchTilt { minutes } => {

@@ -78,8 +78,8 @@ impl Server {
                 shared: shared.clone(),
             },
         );
-        let pump =
-            pump::spawn(relay_link.events, relay_link.frames, frame_tx, relay.clone()).map_err(StartError::Thread)?;
+        let pump = pump::spawn(relay_link.events, relay_link.frames, frame_tx, relay.clone(), config.rt.relay_priority)
+            .map_err(StartError::Thread)?;
         loop_link.waker = Some(pump.thread().clone());
         let params = LoopParams {
             period_us: config.rt.period_us,
@@ -158,4 +158,18 @@ impl Drop for Server {
         self.accept.abort();
         self.shared.request_stop();
     }
+}
+
+/// A multi-threaded tokio runtime for the relay; its worker threads run under SCHED_FIFO
+/// `relay_priority` when that is not 0 (a refusal leaves them at normal scheduling).
+pub fn relay_runtime(relay_priority: u8) -> std::io::Result<tokio::runtime::Runtime> {
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    builder.enable_all().thread_name("relay");
+    if relay_priority > 0 {
+        builder.on_thread_start(move || {
+            // Refusals are reported once by the pump thread, which asks for the same priority.
+            let _ = crate::rt::sched::set_fifo(relay_priority);
+        });
+    }
+    builder.build()
 }

@@ -41,6 +41,9 @@ pub enum RttError {
     /// The client failed.
     #[error(transparent)]
     Client(#[from] ClientError),
+    /// The client thread panicked.
+    #[error("the benchmark's client thread failed")]
+    ClientThread,
     /// The server did not reach the armed state.
     #[error("the server did not arm within 5 s")]
     NotArmed,
@@ -59,18 +62,50 @@ async fn wait_for_state(client: &mut Client, want: ServerState) -> Result<(), Rt
 }
 
 /// Runs the server with the mock backend and measures for `seconds`.
-pub async fn run(seconds: f64, priority: u8) -> Result<RttReport, RttError> {
+///
+/// The client runs on its own thread and runtime and pauses with a precise blocking sleep of
+/// a random 0–3 ms between commands, so that commands land at every phase of the loop's period
+/// (tokio's millisecond timer would lock them to one phase).
+pub async fn run(seconds: f64, priority: u8, relay_priority: u8) -> Result<RttReport, RttError> {
     let mut config = Config::default_config()?;
+    config.rt.relay_priority = relay_priority;
     config.server.listen = ([127, 0, 0, 1], 0).into();
     config.backend.kind = BackendChoice::Mock;
     config.rt.priority = priority;
     config.rt.calibration_ms = 100;
+    config.validate()?;
     let server = Server::start(config.clone()).await?;
-    let mut client = Client::connect(server.local_addr(), Hello::new(Role::Controller, None)).await?;
+    let addr = server.local_addr();
+    let client = std::thread::spawn(move || -> Result<Vec<f64>, RttError> {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(|e| RttError::Client(ClientError::Connect(e)))?;
+        rt.block_on(measure(addr, seconds))
+    });
+    let result = tokio::task::spawn_blocking(move || client.join())
+        .await
+        .map_err(|_| RttError::ClientThread)?
+        .map_err(|_| RttError::ClientThread)?;
+    let fifo_priority = server.rt_grant().status.fifo_priority;
+    server.shutdown().await;
+    let mut rtts_us = result?;
+    rtts_us.sort_by(f64::total_cmp);
+    Ok(RttReport {
+        samples: rtts_us.len(),
+        p50_us: super::quantile(&rtts_us, 0.5),
+        p99_us: super::quantile(&rtts_us, 0.99),
+        max_us: rtts_us.last().copied().unwrap_or(0.0),
+        period_us: config.rt.period_us,
+        fifo_priority,
+    })
+}
+
+async fn measure(addr: std::net::SocketAddr, seconds: f64) -> Result<Vec<f64>, RttError> {
+    let mut client = Client::connect(addr, Hello::new(Role::Controller, None)).await?;
     wait_for_state(&mut client, ServerState::Disarmed).await?;
     client.send(&ClientMsg::Arm).await?;
     wait_for_state(&mut client, ServerState::Armed).await?;
-
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut rtts_us = Vec::new();
     let end = Instant::now() + Duration::from_secs_f64(seconds);
@@ -89,19 +124,8 @@ pub async fn run(seconds: f64, priority: u8) -> Result<RttReport, RttError> {
                 break;
             }
         }
-        // A random pause, so that commands land at every phase of the loop's period.
-        tokio::time::sleep(Duration::from_micros(rng.random_range(0..3000))).await;
+        // Blocking on purpose: this thread runs only the client.
+        std::thread::sleep(Duration::from_micros(rng.random_range(0..3000)));
     }
-    let fifo_priority = server.rt_grant().status.fifo_priority;
-    drop(client);
-    server.shutdown().await;
-    rtts_us.sort_by(f64::total_cmp);
-    Ok(RttReport {
-        samples: rtts_us.len(),
-        p50_us: super::quantile(&rtts_us, 0.5),
-        p99_us: super::quantile(&rtts_us, 0.99),
-        max_us: rtts_us.last().copied().unwrap_or(0.0),
-        period_us: config.rt.period_us,
-        fifo_priority,
-    })
+    Ok(rtts_us)
 }

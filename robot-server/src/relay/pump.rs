@@ -19,14 +19,20 @@ use crate::relay::Relay;
 /// How long the pump sleeps when the loop does not wake it (it also checks for a stop then).
 const IDLE_WAKE: Duration = Duration::from_millis(10);
 
-/// Starts the pump thread.
+/// Starts the pump thread, under SCHED_FIFO `priority` if it is not 0.
 pub fn spawn(
     mut events: rtrb::Consumer<LoopEvent>,
     mut frames: triple_buffer::Output<SensorFrame>,
     frame_tx: watch::Sender<Bytes>,
     relay: Arc<Relay>,
+    priority: u8,
 ) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new().name("telemetry-pump".into()).spawn(move || {
+        if priority > 0
+            && let Err(e) = crate::rt::sched::set_fifo(priority)
+        {
+            tracing::warn!("telemetry pump: cannot use SCHED_FIFO priority {priority}: {e}");
+        }
         loop {
             std::thread::park_timeout(IDLE_WAKE);
             let stopping = relay.shared.stop_requested();

@@ -21,7 +21,8 @@ pub struct RtGrant {
     pub refusals: Vec<String>,
 }
 
-fn set_fifo(priority: u8) -> Result<(), Errno> {
+/// Puts the calling thread under SCHED_FIFO at `priority` (1–99).
+pub fn set_fifo(priority: u8) -> Result<(), Errno> {
     let param = libc::sched_param { sched_priority: i32::from(priority) };
     // SAFETY: pthread_self() names the calling thread, and `param` is a valid sched_param that
     // outlives the call.

@@ -17,6 +17,7 @@ pub fn test_config() -> Config {
     c.server.listen = ([127, 0, 0, 1], 0).into();
     c.backend.kind = BackendChoice::Mock;
     c.rt.priority = 0;
+    c.rt.relay_priority = 0;
     c.rt.lock_memory = false;
     c.rt.calibration_ms = 50;
     c.mock.servo_time_constant_ms = 0.0;

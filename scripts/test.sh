@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The project's test command: formatting, build, clippy (warnings are errors), all tests.
+# Long trainings and benchmarks are not run here; their smoke versions are ordinary tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+cargo fmt --all -- --check
+cargo build --workspace --all-targets --locked
+cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo test --workspace --locked
