@@ -6,6 +6,7 @@
 //! - [`msg`]: the wire messages and their range rules; [`codec`]: length-prefixed postcard
 //!   framing (byte layout in `docs/protocol.md`); [`client`]: an async TCP client.
 //! - [`backend`]: the trait every robot backend implements, and the sensor sample it returns.
+//! - [`motion`]: the vendor motion file format (walking trajectories in servo pulses).
 //! - [`tilt`]: the trunk tilt estimator, shared by the server's loop and in-process training.
 //!
 //! It is not for: the real-time loop, networking policy (authority, watchdog) or physics; those
@@ -15,6 +16,7 @@ pub mod backend;
 pub mod client;
 pub mod codec;
 pub mod joint;
+pub mod motion;
 pub mod msg;
 pub mod pulse;
 pub mod tilt;
