@@ -103,16 +103,17 @@ impl Motion {
                     fields.len()
                 )));
             }
-            let period_ms: u64 = fields[0]
-                .parse()
-                .ok()
-                .filter(|p| *p >= 1)
-                .ok_or_else(|| err(format!("field 1 (sampling period in ms) must be a whole number ≥ 1, got {:?}", fields[0])))?;
+            let period_ms: u64 = fields[0].parse().ok().filter(|p| *p >= 1).ok_or_else(|| {
+                err(format!("field 1 (sampling period in ms) must be a whole number ≥ 1, got {:?}", fields[0]))
+            })?;
             let mut pose = JointAngles::splat(0.0);
             for (k, joint) in FILE_JOINTS.iter().enumerate() {
                 let field = fields[LEADING_FIELDS + k];
                 let pulses: i32 = field.parse().map_err(|_| {
-                    err(format!("field {} ({joint}) must be a whole number of pulses, got {field:?}", LEADING_FIELDS + k + 1))
+                    err(format!(
+                        "field {} ({joint}) must be a whole number of pulses, got {field:?}",
+                        LEADING_FIELDS + k + 1
+                    ))
                 })?;
                 let angle = pulses_to_rad(*joint, pulses);
                 let l = joint.limits();
