@@ -137,7 +137,7 @@ impl Motion {
 
     /// A motion from poses sampled every `period_s`.
     pub fn from_poses(poses: Vec<JointAngles>, period_s: f64) -> Option<Motion> {
-        if poses.is_empty() || !(period_s > 0.0) {
+        if poses.is_empty() || period_s.is_nan() || period_s <= 0.0 {
             return None;
         }
         let start_s = (0..poses.len()).map(|i| i as f64 * period_s).collect();
@@ -174,7 +174,7 @@ impl Motion {
     /// after the last sample.
     pub fn sample(&self, t_s: f64) -> JointAngles {
         let last = self.poses.len() - 1;
-        if !(t_s > self.start_s[0]) {
+        if t_s.is_nan() || t_s <= self.start_s[0] {
             return self.poses[0];
         }
         if t_s >= self.start_s[last] {
