@@ -9,6 +9,7 @@ use proto::codec::{LENGTH_PREFIX_LEN, WireMessage, frame_bytes};
 use proto::msg::*;
 use proto::{Joint, JointAngles, JointMap};
 
+#[allow(clippy::large_enum_variant)] // Test data, built once.
 enum Example {
     Client(ClientMsg),
     Server(ServerMsg),
