@@ -6,7 +6,7 @@
 //! those two calls, and their errors carry only static text.
 
 use crate::joint::{JointAngles, JointMap};
-use crate::msg::{BackendKind, Capabilities, Push};
+use crate::msg::{BackendKind, Capabilities, GroundTruth, Push};
 
 /// One reading of the robot's sensors.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -21,6 +21,8 @@ pub struct SensorSample {
     pub accel_m_s2: [f64; 3],
     /// Normal force under the `[left, right]` foot (N).
     pub foot_force_n: [f64; 2],
+    /// A simulated robot's true torso state, for evaluation only.
+    pub truth: Option<GroundTruth>,
 }
 
 impl SensorSample {
@@ -33,6 +35,9 @@ impl SensorSample {
             .chain(&self.gyro_rad_s)
             .chain(&self.accel_m_s2)
             .chain(&self.foot_force_n)
+            .chain(
+                self.truth.iter().flat_map(|t| t.position_m.iter().chain(&t.roll_pitch_yaw_rad).chain(&t.velocity_m_s)),
+            )
             .all(|v| v.is_finite())
     }
 }

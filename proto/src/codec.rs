@@ -14,7 +14,7 @@ use tokio_util::codec::{Decoder, Encoder};
 
 use crate::msg::{ClientMsg, PROTOCOL_VERSION, ServerMsg, Validate, ValueError};
 
-/// Largest payload of one frame, in bytes (the biggest message, a sensor frame, takes about 680).
+/// Largest payload of one frame, in bytes (the biggest message, a sensor frame, takes at most 812).
 pub const MAX_FRAME_LEN: usize = 1024;
 /// Size of the length prefix.
 pub const LENGTH_PREFIX_LEN: usize = 2;

@@ -263,6 +263,22 @@ pub struct SensorFrame {
     pub last_command_seq: u64,
     /// Loop timing.
     pub health: LoopHealth,
+    /// The true state of a simulated robot, for evaluation only (none from real robots).
+    pub truth: Option<GroundTruth>,
+}
+
+/// The true state of a simulated robot's torso: what no real sensor gives, for evaluating and
+/// scoring runs only. Never feed it to a controller that must also run on the real robot.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    /// Torso origin relative to where the episode started, x and y; z above the ground (m).
+    pub position_m: [f64; 3],
+    /// Torso orientation as roll, pitch, yaw (rad, Z-Y-X order).
+    pub roll_pitch_yaw_rad: [f64; 3],
+    /// Torso velocity (m/s, world frame).
+    pub velocity_m_s: [f64; 3],
+    /// Whether the simulation's fall detector has fired.
+    pub fallen: bool,
 }
 
 /// What the real-time thread obtained from the operating system.
@@ -493,7 +509,13 @@ impl Validate for SensorFrame {
         all_finite("frame.gyro_rad_s", &self.gyro_rad_s)?;
         all_finite("frame.accel_m_s2", &self.accel_m_s2)?;
         all_finite("frame.tilt", &[self.tilt.roll_rad, self.tilt.pitch_rad])?;
-        all_finite("frame.foot_force_n", &self.foot_force_n)
+        all_finite("frame.foot_force_n", &self.foot_force_n)?;
+        if let Some(t) = &self.truth {
+            all_finite("frame.truth.position_m", &t.position_m)?;
+            all_finite("frame.truth.roll_pitch_yaw_rad", &t.roll_pitch_yaw_rad)?;
+            all_finite("frame.truth.velocity_m_s", &t.velocity_m_s)?;
+        }
+        Ok(())
     }
 }
 

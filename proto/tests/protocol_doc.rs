@@ -49,6 +49,12 @@ fn examples() -> Vec<(&'static str, Example)> {
         foot_force_n: [35.0, 35.0],
         last_command_seq: 42,
         health: LoopHealth { cycles: 1500, overruns: 0, worst_lateness_us: 87 },
+        truth: Some(GroundTruth {
+            position_m: [0.25, 0.0, 0.27],
+            roll_pitch_yaw_rad: [0.0; 3],
+            velocity_m_s: [0.0; 3],
+            fallen: false,
+        }),
     };
     vec![
         ("hello_controller", Client(ClientMsg::Hello(Hello::new(Role::Controller, None)))),

@@ -75,30 +75,50 @@ fn client_msg() -> impl Strategy<Value = ClientMsg> {
     ]
 }
 
+fn truth() -> impl Strategy<Value = Option<GroundTruth>> {
+    proptest::option::of(
+        (
+            proptest::array::uniform3(finite()),
+            proptest::array::uniform3(finite()),
+            proptest::array::uniform3(finite()),
+            any::<bool>(),
+        )
+            .prop_map(|(position_m, roll_pitch_yaw_rad, velocity_m_s, fallen)| GroundTruth {
+                position_m,
+                roll_pitch_yaw_rad,
+                velocity_m_s,
+                fallen,
+            }),
+    )
+}
+
 fn frame() -> impl Strategy<Value = SensorFrame> {
     (
         (any::<u64>(), any::<u64>(), state(), fault()),
         (joint_map(), joint_map(), joint_map()),
         (proptest::array::uniform3(finite()), proptest::array::uniform3(finite()), finite(), finite()),
-        (proptest::array::uniform2(finite()), any::<u64>(), health()),
+        (proptest::array::uniform2(finite()), any::<u64>(), health(), truth()),
     )
-        .prop_map(|((seq, time_ns, state, fault), (a, v, t), (gyro, accel, roll, pitch), (feet, last, health))| {
-            SensorFrame {
-                seq,
-                time_ns,
-                state,
-                fault,
-                joint_angle_rad: a,
-                joint_velocity_rad_s: v,
-                joint_target_rad: t,
-                gyro_rad_s: gyro,
-                accel_m_s2: accel,
-                tilt: Tilt { roll_rad: roll, pitch_rad: pitch },
-                foot_force_n: feet,
-                last_command_seq: last,
-                health,
-            }
-        })
+        .prop_map(
+            |((seq, time_ns, state, fault), (a, v, t), (gyro, accel, roll, pitch), (feet, last, health, truth))| {
+                SensorFrame {
+                    seq,
+                    time_ns,
+                    state,
+                    fault,
+                    joint_angle_rad: a,
+                    joint_velocity_rad_s: v,
+                    joint_target_rad: t,
+                    gyro_rad_s: gyro,
+                    accel_m_s2: accel,
+                    tilt: Tilt { roll_rad: roll, pitch_rad: pitch },
+                    foot_force_n: feet,
+                    last_command_seq: last,
+                    health,
+                    truth,
+                }
+            },
+        )
 }
 
 fn server_msg() -> impl Strategy<Value = ServerMsg> {

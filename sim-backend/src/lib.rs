@@ -1,5 +1,22 @@
-//! The simulated HOAP-2: a rapier3d model of the robot behind [`proto::backend::Backend`].
+//! The simulated HOAP-2: a rapier3d model of the robot, for training and behind the server.
 //!
-//! Not built yet: the model, the episode API and the vendor-trajectory playback arrive with the
-//! simulation issue. Until then this crate exports nothing, and `robot-server --backend sim`
-//! refuses to start with an error that says so.
+//! - [`model`] builds the robot from `config/hoap2/hoap2.xml` with rapier's MJCF loader;
+//!   [`reduce`] makes the reduced training model; [`pose`] places it.
+//! - [`sim::Sim`] is one simulation: servos, sensors, the episode API (reset to a snapshot, fall
+//!   detection, pushes, perturbations from [`config::SimConfig`]).
+//! - [`playback`] plays a vendor motion at a speed factor; [`backend::SimBackend`] puts a `Sim`
+//!   behind [`proto::backend::Backend`] for the robot-server.
+//!
+//! Not here: control. The controller crate drives a `Sim` for training, the server drives it
+//! in real time.
+
+pub mod backend;
+pub mod config;
+pub mod model;
+pub mod playback;
+pub mod pose;
+pub mod reduce;
+pub mod sim;
+
+pub use config::SimConfig;
+pub use sim::{Fall, Sim, SimError};

@@ -240,6 +240,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
             foot_force_n: s.foot_force_n,
             last_command_seq: self.last_command_seq,
             health,
+            truth: s.truth,
         };
         self.link.frames.publish();
         if let Some(waker) = &self.link.waker {

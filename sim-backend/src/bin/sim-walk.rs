@@ -1,0 +1,145 @@
+//! `sim-walk`: how long the open-loop model walks the vendor trajectory before it falls.
+//!
+//! Runs `--runs` seeded episodes (one per core at a time). Each gets a small random lateral
+//! push: up to `--push-n` newtons for 0.1 s at a random time between 0.5 and 5 s. Prints one
+//! JSON line per run and, last, a summary.
+//!
+//!     cargo run --release -p sim-backend --bin sim-walk -- --speed 1.5 --runs 20
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use proto::motion::Motion;
+use rand::{RngExt, SeedableRng};
+use serde::Serialize;
+use sim_backend::config::{JointModel, ModelKind};
+use sim_backend::playback::{PlannedPush, WalkResult, play};
+use sim_backend::{Sim, SimConfig};
+
+#[derive(Parser)]
+#[command(about = "Open-loop vendor walk on the simulated HOAP-2, over seeded runs")]
+struct Args {
+    /// Vendor motion file.
+    #[arg(long, default_value = "config/hoap2/walk.csv")]
+    motion: PathBuf,
+    /// Playback speed factor (1.0 recorded, 1.5 as in the thesis).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Number of seeded runs.
+    #[arg(long, default_value_t = 20)]
+    runs: u64,
+    /// Largest random push (N); 0 for none.
+    #[arg(long, default_value_t = 5.0)]
+    push_n: f64,
+    /// Model variant.
+    #[arg(long, value_parser = ["full", "reduced"], default_value = "full")]
+    model: String,
+    /// Joint representation.
+    #[arg(long, value_parser = ["multibody", "impulse"], default_value = "multibody")]
+    joints: String,
+    /// Physics step (ms).
+    #[arg(long, default_value_t = 1.0)]
+    step_ms: f64,
+    /// Solver iterations.
+    #[arg(long, default_value_t = 1)]
+    iterations: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Serialize)]
+struct Run {
+    seed: u64,
+    push: Option<PlannedPush>,
+    #[serde(flatten)]
+    result: WalkResult,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    speed: f64,
+    model: String,
+    joints: String,
+    step_ms: f64,
+    iterations: usize,
+    runs: usize,
+    completed: usize,
+    mean_duration_s: f64,
+    median_duration_s: f64,
+    min_duration_s: f64,
+    mean_walked_m: f64,
+    motion_s: f64,
+}
+
+fn main() -> Result<()> {
+    let a = Args::parse();
+    if !(a.speed > 0.1 && a.speed <= 4.0) {
+        bail!("--speed must be in (0.1, 4], got {}", a.speed);
+    }
+    if !(a.push_n >= 0.0 && a.push_n <= 50.0) {
+        bail!("--push-n must be in [0, 50] N, got {}", a.push_n);
+    }
+    let motion = Motion::load(&a.motion)?;
+    let cfg = SimConfig {
+        model: if a.model == "reduced" { ModelKind::Reduced } else { ModelKind::Full },
+        joints: if a.joints == "impulse" { JointModel::Impulse } else { JointModel::Multibody },
+        step_ms: a.step_ms,
+        solver_iterations: a.iterations,
+        ..SimConfig::default()
+    };
+    cfg.validate()?;
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    let seeds: Vec<u64> = (0..a.runs).collect();
+    let mut runs: Vec<Run> = Vec::new();
+    for chunk in seeds.chunks(threads) {
+        let results: Vec<Result<Run>> = std::thread::scope(|s| {
+            let handles: Vec<_> = chunk
+                .iter()
+                .map(|&seed| {
+                    let (cfg, motion, push_n, speed) = (cfg.clone(), &motion, a.push_n, a.speed);
+                    s.spawn(move || -> Result<Run> {
+                        let mut sim = Sim::new(SimConfig { seed, ..cfg })?;
+                        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                        let push = (push_n > 0.0).then(|| {
+                            let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                            PlannedPush {
+                                at_s: rng.random_range(0.5..5.0),
+                                force_n: [0.0, side * rng.random_range(0.0..push_n), 0.0],
+                                duration_s: 0.1,
+                            }
+                        });
+                        let result = play(&mut sim, motion, speed, 0.008, push);
+                        Ok(Run { seed, push, result })
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().map_err(|_| anyhow::anyhow!("a run panicked"))?).collect()
+        });
+        for r in results {
+            let r = r.context("a run failed")?;
+            println!("{}", serde_json::to_string(&r)?);
+            runs.push(r);
+        }
+    }
+    let mut d: Vec<f64> = runs.iter().map(|r| r.result.duration_s).collect();
+    d.sort_by(f64::total_cmp);
+    let n = runs.len().max(1) as f64;
+    let summary = Summary {
+        speed: a.speed,
+        model: a.model,
+        joints: a.joints,
+        step_ms: a.step_ms,
+        iterations: a.iterations,
+        runs: runs.len(),
+        completed: runs.iter().filter(|r| r.result.fell.is_none()).count(),
+        mean_duration_s: d.iter().sum::<f64>() / n,
+        median_duration_s: d.get(d.len() / 2).copied().unwrap_or(0.0),
+        min_duration_s: d.first().copied().unwrap_or(0.0),
+        mean_walked_m: runs.iter().map(|r| r.result.walked_m).sum::<f64>() / n,
+        motion_s: motion.duration_s() / a.speed,
+    };
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

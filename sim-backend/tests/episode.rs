@@ -1,0 +1,106 @@
+//! The episode API: standing, sensors, reset, determinism, falls, and a short vendor walk.
+
+use proto::backend::SensorSample;
+use proto::motion::Motion;
+use sim_backend::playback::play;
+use sim_backend::{Fall, Sim, SimConfig};
+
+fn vendor_walk() -> Motion {
+    Motion::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/walk.csv"))
+        .expect("vendor walk")
+}
+
+fn first_seconds(m: &Motion, seconds: f64) -> Motion {
+    let n = (seconds * 1000.0) as usize;
+    Motion::from_poses(m.poses()[..n].to_vec(), 0.001).expect("non-empty")
+}
+
+#[test]
+fn the_settled_stance_carries_the_robots_weight_on_both_feet() {
+    let mut sim = Sim::new(SimConfig::default()).expect("builds");
+    for _ in 0..200 {
+        sim.step();
+    }
+    let mut s = SensorSample::default();
+    sim.sense(&mut s);
+    let weight = sim.robot().mass_kg * 9.81;
+    let total = s.foot_force_n[0] + s.foot_force_n[1];
+    assert!((total - weight).abs() < 0.02 * weight, "feet carry {total} N of {weight} N");
+    assert!((s.foot_force_n[0] - s.foot_force_n[1]).abs() < 0.1 * weight, "{:?}", s.foot_force_n);
+    // Standing still: the accelerometer reads 1 g upward, the gyro (no bias configured) ~0.
+    let g = (s.accel_m_s2.iter().map(|a| a * a).sum::<f64>()).sqrt();
+    assert!((g - 9.81).abs() < 0.1, "{:?}", s.accel_m_s2);
+    assert!(s.gyro_rad_s.iter().all(|w| w.abs() < 0.05), "{:?}", s.gyro_rad_s);
+    assert_eq!(sim.fall(), None);
+    // The start pose is held within a hobby servo's sag: under 0.03 rad everywhere.
+    let start = *sim.start_pose();
+    for j in proto::Joint::ALL {
+        assert!((s.joint_angle_rad[j] - start[j]).abs() < 0.03, "{j}: {} vs {}", s.joint_angle_rad[j], start[j]);
+    }
+}
+
+#[test]
+fn same_seed_same_commands_give_bit_identical_sensor_streams() {
+    let cfg = SimConfig {
+        imu: sim_backend::config::ImuConfig {
+            gyro_bias_rad_s: [0.01, 0.0, 0.0],
+            gyro_noise_rad_s: 0.005,
+            accel_noise_m_s2: 0.05,
+        },
+        seed: 42,
+        ..SimConfig::default()
+    };
+    let motion = first_seconds(&vendor_walk(), 1.0);
+    let record = |sim: &mut Sim| {
+        let mut out = Vec::new();
+        let mut s = SensorSample::default();
+        for k in 0..1000 {
+            if k % 8 == 0 {
+                sim.set_targets(&motion.sample(k as f64 * 0.001));
+            }
+            sim.step();
+            sim.sense(&mut s);
+            out.push(s);
+        }
+        out
+    };
+    let mut a = Sim::new(cfg.clone()).expect("builds");
+    let mut b = Sim::new(cfg).expect("builds");
+    let run_a = record(&mut a);
+    assert_eq!(run_a, record(&mut b), "two sims, same seed");
+    // After a reset (and the same seed again) the episode repeats exactly.
+    a.reset();
+    a.reseed(42);
+    assert_eq!(run_a, record(&mut a), "reset and replay");
+}
+
+#[test]
+fn a_hard_push_is_detected_as_a_fall() {
+    let mut sim = Sim::new(SimConfig::default()).expect("builds");
+    sim.push([0.0, 60.0, 0.0], 0.3);
+    let mut fell = None;
+    for _ in 0..3000 {
+        sim.step();
+        if let Some(f) = sim.fall() {
+            fell = Some(f);
+            break;
+        }
+    }
+    assert!(matches!(fell, Some(Fall::Tilt(_)) | Some(Fall::BodyContact)), "{fell:?}");
+    assert!(sim.truth().position_m[1] > 0.02, "pushed to the left: {:?}", sim.truth().position_m);
+    // A reset stands it up again.
+    sim.reset();
+    assert_eq!(sim.fall(), None);
+    assert_eq!(sim.time_s(), 0.0);
+}
+
+#[test]
+fn the_first_seconds_of_the_vendor_walk_move_the_robot_forward() {
+    let motion = first_seconds(&vendor_walk(), 5.0);
+    let mut sim = Sim::new(SimConfig::default()).expect("builds");
+    let r = play(&mut sim, &motion, 1.0, 0.008, None);
+    assert_eq!(r.fell, None);
+    // The vendor walk shifts its weight for about 1.5 s, then steps: 5 s hold two steps or more.
+    assert!(r.steps >= 2, "{r:?}");
+    assert!(r.walked_m > 0.05, "{r:?}");
+}
