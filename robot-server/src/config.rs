@@ -3,7 +3,8 @@
 //!
 //! `config/robot-server.toml` is the default; it is compiled into the binary, so the server
 //! starts without any file. A file given with `--config` replaces it and must be complete,
-//! except for the backend sections, which default to the values in [`MockConfig::default`].
+//! except for the backend sections (`[mock]`, `[sim]`), which default to the values of
+//! [`MockConfig::default`] and `sim_backend::SimConfig::default`.
 
 use std::net::SocketAddr;
 use std::path::Path;
@@ -33,6 +34,9 @@ pub enum ConfigError {
         /// toml's message, which names the key and the line.
         message: String,
     },
+    /// A `[sim]` value is out of its allowed range (the message names the key).
+    #[error("{0}")]
+    Sim(String),
     /// A value is out of its allowed range.
     #[error("{key}: {message}")]
     Invalid {
@@ -72,6 +76,9 @@ pub struct Config {
     /// Parameters of the mock backend.
     #[serde(default)]
     pub mock: MockConfig,
+    /// Parameters of the simulated HOAP-2 (`sim_backend::SimConfig`).
+    #[serde(default)]
+    pub sim: sim_backend::SimConfig,
 }
 
 /// `[server]`: the TCP relay.
@@ -248,6 +255,7 @@ impl Config {
             "ms (at least two loop periods)",
         )?;
         self.tilt.validate().map_err(|m| invalid("tilt.time_constant_s", m))?;
+        self.sim.validate().map_err(|e| ConfigError::Sim(e.to_string()))?;
         self.mock.validate()
     }
 

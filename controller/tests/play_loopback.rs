@@ -1,0 +1,65 @@
+//! `controller play` against the real `robot-server` binary with the simulated HOAP-2, over
+//! loopback, for three seconds of the vendor walk.
+
+use std::net::TcpListener;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use proto::motion::Motion;
+
+/// Builds `robot-server` (same profile as this test) and returns its path.
+fn robot_server_binary() -> PathBuf {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let status = Command::new(env!("CARGO"))
+        .args(["build", "-q", "-p", "robot-server", "--bin", "robot-server"])
+        .current_dir(&root)
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "robot-server builds");
+    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
+    target.join("debug").join("robot-server")
+}
+
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("a free port")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_seconds_of_the_vendor_walk_over_tcp_on_the_simulated_robot() {
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let _server = Server(
+        Command::new(robot_server_binary())
+            .args(["--backend", "sim", "--listen", &addr])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("robot-server starts"),
+    );
+    // Wait for it to listen (it settles the simulated robot first).
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while std::net::TcpStream::connect(&addr).is_err() {
+        assert!(Instant::now() < deadline, "robot-server did not start listening");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let motion =
+        Motion::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/walk.csv")).expect("walk");
+    let report = controller::play::play_remote(&addr, None, &motion, 1.0, Some(3.0)).await.expect("playback runs");
+    // 3 s at one command per 8 ms, and a frame per 1 ms loop cycle (the loop may skip some
+    // periods on a loaded machine, but the frames keep coming).
+    assert!(report.commands > 300 && report.commands <= 376, "{report:?}");
+    assert!(report.frames > 2000, "{report:?}");
+    assert_eq!(report.fell, None, "the first 3 s of the 100% walk stand: {report:?}");
+    assert!(report.walked_m.is_some_and(|w| w > 0.02), "the simulated robot moved forward: {report:?}");
+    assert!(report.steps >= 1, "{report:?}");
+}
