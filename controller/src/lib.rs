@@ -5,7 +5,9 @@
 //!   stream commands, watch frames);
 //! - [`play`]: plays a vendor motion to a server, and reports steps, distance and falls.
 //!
-//! The PCPG and reinforcement-learning libraries arrive with their issues.
+//! - [`pcpg`]: Programmable Central Pattern Generators (thesis chapter 2) and the HOAP-2 gait.
 
+pub mod pcpg;
 pub mod play;
+pub mod plot;
 pub mod remote;

@@ -19,6 +19,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Programmable Central Pattern Generators.
+    Pcpg {
+        #[command(subcommand)]
+        command: PcpgCommand,
+    },
     /// Play a vendor motion file on a robot-server, open loop.
     Play {
         /// The motion file (vendor format, e.g. config/hoap2/walk.csv).
@@ -38,12 +43,124 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum PcpgCommand {
+    /// Learn the vendor walk with the HOAP-2 PCPG network, run it free, and report the error.
+    Learn {
+        /// The vendor motion file.
+        #[arg(long, default_value = "config/hoap2/walk.csv")]
+        motion: PathBuf,
+        /// Speed factor of the teaching signal.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Where to write the learnt network (JSON); the plots go beside it.
+        #[arg(long)]
+        out: PathBuf,
+        /// Learning time (s).
+        #[arg(long, default_value_t = 250.0)]
+        learn_s: f64,
+        /// Free-running time after learning (s).
+        #[arg(long, default_value_t = 100.0)]
+        free_s: f64,
+        /// Recipe: the thesis's, or this project's improvements.
+        #[arg(long, value_enum, default_value = "improved")]
+        variant: controller::pcpg::learn::Variant,
+        /// Oscillators per joint.
+        #[arg(long, default_value_t = 5)]
+        oscillators: usize,
+    },
+}
+
+fn pcpg_learn(
+    motion: PathBuf,
+    speed: f64,
+    out: PathBuf,
+    learn_s: f64,
+    free_s: f64,
+    variant: controller::pcpg::learn::Variant,
+    oscillators: usize,
+) -> Result<()> {
+    use controller::pcpg::gait::{TeachOptions, TeachingSignal};
+    use controller::pcpg::learn::{LearnPlan, learn};
+    use controller::pcpg::plots;
+    if !(speed > 0.1 && speed <= 4.0) {
+        bail!("--speed must be in (0.1, 4], got {speed}");
+    }
+    let seconds = 0.0..=100_000.0;
+    if !(learn_s > 0.0 && seconds.contains(&learn_s) && seconds.contains(&free_s)) {
+        bail!("--learn-s must be in (0, 100000] and --free-s in [0, 100000]");
+    }
+    if !(1..=20).contains(&oscillators) {
+        bail!("--oscillators must be 1..=20, got {oscillators}");
+    }
+    let motion = Motion::load(&motion)?;
+    let teach = TeachingSignal::from_motion(&motion, &variant.teach_options(), speed);
+    let raw = TeachingSignal::from_motion(&motion, &TeachOptions::RAW, speed);
+    let plan = LearnPlan {
+        params: variant.params(learn_s),
+        oscillators,
+        omega0: 2.5 * speed,
+        learn_s,
+        free_s,
+        learn_dt_s: 0.001,
+        free_dt_s: 0.008,
+        fast_s: if free_s > 0.0 { 50.0_f64.min(free_s) } else { 0.0 },
+        trace_dt_s: 0.05,
+    };
+    let total = learn_s + free_s + plan.fast_s;
+    let bar = indicatif::ProgressBar::new(total.ceil() as u64).with_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} s simulated ({elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message("learning");
+    let (gait, report, traces) =
+        learn(&teach, (variant != controller::pcpg::learn::Variant::Thesis).then_some(&raw), &plan, |done, _| {
+            bar.set_position(done as u64);
+            if done > learn_s {
+                bar.set_message("running free");
+            }
+        })?;
+    bar.finish_and_clear();
+    gait.save(&out)?;
+    let stem = out.with_extension("");
+    let title = format!("PCPG error, {variant:?} recipe, {oscillators} oscillators per joint, speed {speed}");
+    let error_svg = stem.with_extension("error.svg");
+    let phase_svg = stem.with_extension("phases.svg");
+    std::fs::write(&error_svg, plots::error_chart(&traces, learn_s, &title).to_svg(1100.0, 500.0))
+        .with_context(|| format!("writing {}", error_svg.display()))?;
+    std::fs::write(&phase_svg, plots::phase_chart(&traces, learn_s).to_svg(1100.0, 400.0))
+        .with_context(|| format!("writing {}", phase_svg.display()))?;
+    eprintln!("wrote {}, {} and {}", out.display(), error_svg.display(), phase_svg.display());
+    println!(
+        "{}",
+        serde_json::to_string(&serde_json::json!({
+            "variant": variant,
+            "speed": speed,
+            "oscillators": oscillators,
+            "max_abs_error_rad": report.max_abs_error_rad,
+            "rms_error_rad": report.rms_error_rad,
+            "free_run_s": report.free_run_s,
+            "max_abs_error_late_learning_rad": report.max_abs_error_late_learning_rad,
+            "max_abs_error_vs_raw_rad": report.max_abs_error_vs_raw_rad,
+            "max_abs_error_fast_rad": report.max_abs_error_fast_rad,
+            "rms_error_fast_rad": report.rms_error_fast_rad,
+            "learn_s": report.learn_s,
+            "wall_s": report.wall_s,
+            "joints": report.joints,
+        }))?
+    );
+    Ok(())
+}
+
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")))
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
+        Command::Pcpg { command: PcpgCommand::Learn { motion, speed, out, learn_s, free_s, variant, oscillators } } => {
+            pcpg_learn(motion, speed, out, learn_s, free_s, variant, oscillators)
+        }
         Command::Play { motion, speed, server, token, seconds } => {
             if !(speed > 0.1 && speed <= 4.0) {
                 bail!("--speed must be in (0.1, 4], got {speed}");

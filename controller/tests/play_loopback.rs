@@ -8,11 +8,13 @@ use std::time::{Duration, Instant};
 
 use proto::motion::Motion;
 
-/// Builds `robot-server` (same profile as this test) and returns its path.
+/// Builds the workspace's binaries (same profile as this test, and the same feature set as a
+/// workspace build, so nothing is rebuilt after `cargo build --workspace`) and returns the path
+/// of `robot-server`.
 fn robot_server_binary() -> PathBuf {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let status = Command::new(env!("CARGO"))
-        .args(["build", "-q", "-p", "robot-server", "--bin", "robot-server"])
+        .args(["build", "-q", "--workspace", "--bins"])
         .current_dir(&root)
         .status()
         .expect("cargo runs");
