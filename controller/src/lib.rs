@@ -11,3 +11,4 @@ pub mod pcpg;
 pub mod play;
 pub mod plot;
 pub mod remote;
+pub mod rl;

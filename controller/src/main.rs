@@ -19,6 +19,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Reinforcement learning on benchmarks.
+    Rl {
+        #[command(subcommand)]
+        command: RlCommand,
+    },
     /// Programmable Central Pattern Generators.
     Pcpg {
         #[command(subcommand)]
@@ -41,6 +46,59 @@ enum Command {
         #[arg(long)]
         seconds: Option<f64>,
     },
+}
+
+#[derive(Subcommand)]
+enum RlCommand {
+    /// Train on a benchmark, evaluate the greedy policy over 100 episodes, write curve and agent.
+    BenchEnv {
+        /// The benchmark.
+        #[arg(value_enum)]
+        env: controller::rl::envs::EnvName,
+        /// The algorithm.
+        #[arg(long, value_enum, default_value = "sarsa")]
+        algo: controller::rl::bench::Algo,
+        /// Seed of everything random.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Training episodes.
+        #[arg(long, default_value_t = 500)]
+        episodes: usize,
+        /// Where the curve, its plot and the agent go.
+        #[arg(long, default_value = "runs/rl")]
+        out_dir: PathBuf,
+    },
+}
+
+fn rl_bench_env(
+    env: controller::rl::envs::EnvName,
+    algo: controller::rl::bench::Algo,
+    seed: u64,
+    episodes: usize,
+    out_dir: PathBuf,
+) -> Result<()> {
+    use controller::rl::bench::{Outputs, run};
+    if !(1..=1_000_000).contains(&episodes) {
+        bail!("--episodes must be 1..=1000000, got {episodes}");
+    }
+    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let name = env.make().name();
+    let outputs = Outputs::in_dir(&out_dir, name, algo, seed);
+    let bar = indicatif::ProgressBar::new(episodes as u64).with_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} episodes ({elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message(format!("{name} {algo:?}"));
+    let report = run(env, algo, seed, episodes, Some(&outputs), |done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    eprintln!(
+        "wrote {}, {} and {}",
+        outputs.curve_json.display(),
+        outputs.curve_svg.display(),
+        outputs.agent.display()
+    );
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
 }
 
 #[derive(Subcommand)]
@@ -158,6 +216,9 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
+        Command::Rl { command: RlCommand::BenchEnv { env, algo, seed, episodes, out_dir } } => {
+            rl_bench_env(env, algo, seed, episodes, out_dir)
+        }
         Command::Pcpg { command: PcpgCommand::Learn { motion, speed, out, learn_s, free_s, variant, oscillators } } => {
             pcpg_learn(motion, speed, out, learn_s, free_s, variant, oscillators)
         }
