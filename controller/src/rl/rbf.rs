@@ -188,7 +188,8 @@ mod tests {
         let mut b = FeatureVec::default();
         g.compute(&[0.02], &mut a);
         g.compute(&[1.02], &mut b);
-        assert_eq!(a, b);
+        assert_eq!(a.idx, b.idx);
+        assert!(a.val.iter().zip(&b.val).all(|(x, y)| (x - y).abs() < 1e-12));
         assert!(a.idx.contains(&9), "the last centre neighbours the first");
     }
 }
