@@ -104,3 +104,27 @@ fn the_first_seconds_of_the_vendor_walk_move_the_robot_forward() {
     assert!(r.steps >= 2, "{r:?}");
     assert!(r.walked_m > 0.05, "{r:?}");
 }
+
+#[test]
+fn the_backend_honours_reset_and_push_without_blocking() {
+    use proto::backend::Backend;
+    use proto::msg::Push;
+    let mut b = sim_backend::backend::SimBackend::new(SimConfig::default()).expect("builds");
+    let start = *b.sim().start_pose();
+    let mut s = SensorSample::default();
+    b.push(&Push { force_n: [0.0, 40.0, 0.0], duration_us: 200_000 }).expect("push");
+    for _ in 0..300 {
+        b.write(&start, 0.001).expect("step");
+    }
+    b.read(&mut s).expect("read");
+    assert!(s.truth.expect("sim truth").position_m[1] > 0.01, "pushed left: {:?}", s.truth);
+    b.reset().expect("reset");
+    b.read(&mut s).expect("read");
+    assert!(s.truth.expect("sim truth").position_m[1].abs() < 1e-9, "back at the start");
+    // A second reset before the helper has copied the next snapshot may be refused, never block;
+    // a few ms later it succeeds.
+    let _ = b.reset();
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    b.write(&start, 0.001).expect("step");
+    b.reset().expect("the next spare is ready");
+}
