@@ -128,3 +128,8 @@ fn the_backend_honours_reset_and_push_without_blocking() {
     b.write(&start, 0.001).expect("step");
     b.reset().expect("the next spare is ready");
 }
+
+#[test]
+fn the_built_in_start_pose_is_the_vendor_walks_first_line() {
+    assert_eq!(sim_backend::sim::vendor_start_pose(), *vendor_walk().first_pose());
+}
