@@ -91,7 +91,7 @@ async fn stream(
                 ServerMsg::Frame(f) => {
                     report.frames += 1;
                     report.steps = counter.update(f.foot_force_n);
-                    report.overruns = f.health.overruns - overruns_at_start;
+                    report.overruns = f.health.overruns.saturating_sub(overruns_at_start);
                     if let Some(truth) = f.truth {
                         report.walked_m = Some(truth.position_m[0]);
                         report.drift_m = Some(truth.position_m[1]);
