@@ -13,11 +13,17 @@ use proto::motion::Motion;
 /// of `robot-server`.
 fn robot_server_binary() -> PathBuf {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let status = Command::new(env!("CARGO"))
-        .args(["build", "-q", "--workspace", "--bins"])
-        .current_dir(&root)
-        .status()
-        .expect("cargo runs");
+    let mut cargo = Command::new(env!("CARGO"));
+    cargo.args(["build", "-q", "--workspace", "--bins"]).current_dir(&root);
+    // Run it as a plain `cargo build` would be run: without the variables cargo sets for this
+    // test, which build scripts may watch and which would then rebuild the world.
+    for (key, _) in std::env::vars_os() {
+        let k = key.to_string_lossy();
+        if k.starts_with("CARGO_PKG") || k.starts_with("CARGO_MANIFEST") || k.starts_with("CARGO_CRATE") || k == "OUT_DIR" {
+            cargo.env_remove(&key);
+        }
+    }
+    let status = cargo.status().expect("cargo runs");
     assert!(status.success(), "robot-server builds");
     let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
     target.join("debug").join("robot-server")
