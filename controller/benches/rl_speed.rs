@@ -3,7 +3,8 @@
 //!   update; no environment) on the 4-D RBF grid of the HOAP-2 balance task: phase (periodic,
 //!   12 centres), lateral tilt (9), previous feedback (7), lateral velocity (7), width 0.7
 //!   spacings, truncated to the 3 nearest centres per dimension (81 active), 5 actions;
-//! - one fitted-Q-iteration iteration (targets and a 50-tree Extra-Trees fit) on 10⁵ tuples.
+//! - one fitted-Q-iteration iteration (targets and a 50-tree Extra-Trees fit) on 10⁵ tuples,
+//!   and one with the tree structures frozen (targets and leaf refit only).
 //!
 //!     cargo bench -p controller --bench rl_speed
 
@@ -73,12 +74,19 @@ fn fqi_iteration_s() -> serde_json::Value {
             Transition { s: Obs::new(&s), a, r: -(s[1] * s[1]), s2: Obs::new(&s2), terminal: false, last: false }
         })
         .collect();
-    let params = FqiParams { trees: ExtraTreesParams { trees: 50, k: 5, n_min: 2 }, iterations: 2, gamma: 0.95 };
+    // Iterations 1 and 2 grow new trees; iteration 3 keeps their structure and refits the leaves.
+    let params = FqiParams {
+        trees: ExtraTreesParams { trees: 50, k: 5, n_min: 2 },
+        iterations: 3,
+        gamma: 0.95,
+        freeze_after: Some(2),
+    };
     let mut q = FittedQ::new(5, 4, params);
     let mut times = Vec::new();
     q.fit(&data, 3, |_, s| times.push(s));
     serde_json::json!({ "bench": "fqi_iteration", "tuples": data.len(), "trees": 50, "k": 5, "n_min": 2,
-        "threads": rayon::current_num_threads(), "first_iteration_s": times[0], "iteration_s": times[1] })
+        "threads": rayon::current_num_threads(), "first_iteration_s": times[0], "iteration_s": times[1],
+        "iteration_frozen_structure_s": times[2] })
 }
 
 fn main() {

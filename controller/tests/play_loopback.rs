@@ -19,7 +19,11 @@ fn robot_server_binary() -> PathBuf {
     // test, which build scripts may watch and which would then rebuild the world.
     for (key, _) in std::env::vars_os() {
         let k = key.to_string_lossy();
-        if k.starts_with("CARGO_PKG") || k.starts_with("CARGO_MANIFEST") || k.starts_with("CARGO_CRATE") || k == "OUT_DIR" {
+        if k.starts_with("CARGO_PKG")
+            || k.starts_with("CARGO_MANIFEST")
+            || k.starts_with("CARGO_CRATE")
+            || k == "OUT_DIR"
+        {
             cargo.env_remove(&key);
         }
     }

@@ -72,7 +72,12 @@ fn fitted_q_iteration_climbs_the_hill_and_approaches_value_iteration() {
     let mut q = FittedQ::new(
         2,
         2,
-        FqiParams { trees: ExtraTreesParams { trees: 20, k: 3, n_min: 2 }, iterations: 20, gamma: 0.95 },
+        FqiParams {
+            trees: ExtraTreesParams { trees: 20, k: 3, n_min: 2 },
+            iterations: 20,
+            gamma: 0.95,
+            freeze_after: None,
+        },
     );
     q.fit(&data, 1, |_, _| {});
     // The greedy policy from (−0.5, 0) reaches the top.

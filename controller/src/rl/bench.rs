@@ -125,12 +125,15 @@ pub fn sarsa_setup(env: EnvName, rbf: bool) -> (AnyFeatures, SarsaParams) {
     }
 }
 
-/// Fitted Q-iteration settings: Ernst et al.'s M = 50, K = all attributes, n_min = 2.
+/// Fitted Q-iteration settings: Ernst et al.'s M = 50, K = all attributes, n_min = 2, the tree
+/// structures frozen after 10 iterations.
 pub fn fqi_setup(env: &dyn Environment) -> FqiParams {
     FqiParams {
         trees: ExtraTreesParams { trees: 50, k: env.obs_dim() + 1, n_min: 2 },
         iterations: if env.gamma() < 1.0 { 50 } else { 100 },
         gamma: env.gamma().min(0.99),
+        // Grow new trees for the first 10 iterations, then refit their leaves (Ernst et al.).
+        freeze_after: Some(10),
     }
 }
 

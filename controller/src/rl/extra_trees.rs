@@ -22,16 +22,25 @@ pub struct ExtraTreesParams {
     pub n_min: usize,
 }
 
+/// A node in 16 bytes: a leaf (`attr == LEAF`, `value` its output) or a split on `attr` at
+/// `value`, whose left child follows it and whose right child is at `right`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-enum Node {
-    Leaf(f64),
-    Split { attr: u32, cut: f64, left: u32, right: u32 },
+struct Node {
+    value: f64,
+    attr: u32,
+    right: u32,
 }
 
-/// One tree, its nodes in a flat array (the root first).
+const LEAF: u32 = u32::MAX;
+
+/// One tree, its nodes in depth-first order (the root first, every left child right after its
+/// parent), so that a descent mostly reads forward.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Tree {
     nodes: Vec<Node>,
+    /// The leaf each training sample fell in (kept only in memory, for [`ExtraTrees::refit_leaves`]).
+    #[serde(skip)]
+    leaf_of: Vec<u32>,
 }
 
 impl Tree {
@@ -39,12 +48,11 @@ impl Tree {
     pub fn predict(&self, x: &[f64]) -> f64 {
         let mut i = 0;
         loop {
-            match self.nodes[i] {
-                Node::Leaf(v) => return v,
-                Node::Split { attr, cut, left, right } => {
-                    i = if x[attr as usize] < cut { left as usize } else { right as usize };
-                }
+            let n = self.nodes[i];
+            if n.attr == LEAF {
+                return n.value;
             }
+            i = if x[n.attr as usize] < n.value { i + 1 } else { n.right as usize };
         }
     }
 
@@ -59,27 +67,24 @@ impl Tree {
         while top > 0 {
             top -= 1;
             let (i, mask) = stack[top];
-            match self.nodes[i as usize] {
-                Node::Leaf(v) => {
-                    let mut m = mask;
-                    while m != 0 {
-                        out[m.trailing_zeros() as usize] += v;
-                        m &= m - 1;
+            let n = self.nodes[i as usize];
+            if n.attr == LEAF {
+                let mut m = mask;
+                while m != 0 {
+                    out[m.trailing_zeros() as usize] += n.value;
+                    m &= m - 1;
+                }
+            } else if n.attr as usize == action_attr {
+                let below: u32 = (0..out.len().min(32)).filter(|a| (*a as f64) < n.value).fold(0, |m, a| m | (1 << a));
+                for (child, m) in [(i + 1, mask & below), (n.right, mask & !below)] {
+                    if m != 0 && top < stack.len() {
+                        stack[top] = (child, m);
+                        top += 1;
                     }
                 }
-                Node::Split { attr, cut, left, right } if attr as usize == action_attr => {
-                    let below: u32 = (0..out.len().min(32)).filter(|a| (*a as f64) < cut).fold(0, |m, a| m | (1 << a));
-                    for (child, m) in [(left, mask & below), (right, mask & !below)] {
-                        if m != 0 && top < stack.len() {
-                            stack[top] = (child, m);
-                            top += 1;
-                        }
-                    }
-                }
-                Node::Split { attr, cut, left, right } => {
-                    stack[top] = (if x[attr as usize] < cut { left } else { right }, mask);
-                    top += 1;
-                }
+            } else {
+                stack[top] = (if x[n.attr as usize] < n.value { i + 1 } else { n.right }, mask);
+                top += 1;
             }
         }
     }
@@ -158,6 +163,30 @@ impl ExtraTrees {
         self.trees.iter().map(|t| t.predict(x)).sum::<f64>() / self.trees.len() as f64
     }
 
+    /// Keeps every tree's structure and sets each leaf to the mean of the new outputs `y` of the
+    /// training samples that fell in it (the same samples, in the same order, as at `fit`).
+    /// Ernst et al. (2005) freeze the structures this way once FQI's iterations have settled.
+    /// False if the trees were loaded from a file (no memberships) or `y` has another length.
+    pub fn refit_leaves(&mut self, y: &[f64]) -> bool {
+        if self.trees.iter().any(|t| t.leaf_of.len() != y.len()) {
+            return false;
+        }
+        self.trees.par_iter_mut().for_each(|t| {
+            let mut sum = vec![0.0; t.nodes.len()];
+            let mut count = vec![0u32; t.nodes.len()];
+            for (leaf, v) in t.leaf_of.iter().zip(y) {
+                sum[*leaf as usize] += v;
+                count[*leaf as usize] += 1;
+            }
+            for (i, node) in t.nodes.iter_mut().enumerate() {
+                if node.attr == LEAF && count[i] > 0 {
+                    node.value = sum[i] / f64::from(count[i]);
+                }
+            }
+        });
+        true
+    }
+
     /// The ensemble's prediction for every action (see [`Tree::add_for_actions`]).
     pub fn predict_actions(&self, x: &[f64], action_attr: usize, out: &mut [f64]) {
         out.iter_mut().for_each(|v| *v = 0.0);
@@ -166,6 +195,34 @@ impl ExtraTrees {
         }
         let m = self.trees.len() as f64;
         out.iter_mut().for_each(|v| *v /= m);
+    }
+
+    /// [`ExtraTrees::predict_actions`] for `n` rows of `x` at once (row-major, the ensemble's
+    /// attribute count per row), into `out` (`n × actions`). Tree by tree, so that each tree
+    /// stays in cache while every row descends it; the trees are shared out among threads.
+    pub fn predict_actions_batch(&self, x: &[f64], action_attr: usize, actions: usize, out: &mut [f64]) {
+        let n = x.len() / self.d;
+        let sum = self
+            .trees
+            .par_iter()
+            .fold(
+                || vec![0.0; n * actions],
+                |mut acc, tree| {
+                    for (row, q) in x.chunks_exact(self.d).zip(acc.chunks_exact_mut(actions)) {
+                        tree.add_for_actions(row, action_attr, q);
+                    }
+                    acc
+                },
+            )
+            .reduce(
+                || vec![0.0; n * actions],
+                |mut a, b| {
+                    a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+                    a
+                },
+            );
+        let m = self.trees.len() as f64;
+        out.iter_mut().zip(&sum).for_each(|(o, s)| *o = s / m);
     }
 
     /// The trees.
@@ -187,14 +244,24 @@ fn mean(ys: impl Iterator<Item = f64>) -> f64 {
 fn build_tree(data: Samples<'_>, cols: &Columns, params: ExtraTreesParams, rng: &mut ChaCha8Rng) -> Tree {
     let n = data.y.len();
     let mut idx: Vec<usize> = (0..n).collect();
-    let mut nodes = vec![Node::Leaf(0.0)];
-    // (node, start, end) ranges of `idx` still to process.
-    let mut stack = vec![(0usize, 0usize, n)];
+    let mut nodes: Vec<Node> = Vec::new();
+    // (start, end) ranges of `idx` still to grow, and the split whose right child each one is.
+    let mut stack: Vec<(usize, usize, Option<usize>)> = vec![(0, n, None)];
     let mut attrs: Vec<usize> = (0..data.d).collect();
-    while let Some((node, start, end)) = stack.pop() {
+    let mut leaf_of = vec![0u32; n];
+    while let Some((start, end, right_of)) = stack.pop() {
+        let here = nodes.len();
+        if let Some(parent) = right_of {
+            nodes[parent].right = here as u32;
+        }
         let s = &mut idx[start..end];
         match split_node(data, cols, params, s, &mut attrs, rng) {
-            None => nodes[node] = Node::Leaf(mean(s.iter().map(|&i| data.y[i]))),
+            None => {
+                for &i in s.iter() {
+                    leaf_of[i] = here as u32;
+                }
+                nodes.push(Node { value: mean(s.iter().map(|&i| data.y[i])), attr: LEAF, right: 0 });
+            }
             Some((attr, cut)) => {
                 // Partition: rows below the cut first.
                 let mut lo = 0;
@@ -204,16 +271,14 @@ fn build_tree(data: Samples<'_>, cols: &Columns, params: ExtraTreesParams, rng: 
                         lo += 1;
                     }
                 }
-                let (left, right) = (nodes.len(), nodes.len() + 1);
-                nodes.push(Node::Leaf(0.0));
-                nodes.push(Node::Leaf(0.0));
-                nodes[node] = Node::Split { attr: attr as u32, cut, left: left as u32, right: right as u32 };
-                stack.push((right, start + lo, end));
-                stack.push((left, start, start + lo));
+                nodes.push(Node { value: cut, attr: attr as u32, right: 0 });
+                // The left child is grown next, so it lands right after this node.
+                stack.push((start + lo, end, Some(here)));
+                stack.push((start, start + lo, None));
             }
         }
     }
-    Tree { nodes }
+    Tree { nodes, leaf_of }
 }
 
 /// The best of K random splits of the samples `s`, or `None` for a leaf.

@@ -39,6 +39,9 @@ pub struct FqiParams {
     pub iterations: usize,
     /// Discount γ.
     pub gamma: f64,
+    /// After this many iterations, keep the trees' structures and only refit their leaves
+    /// (Ernst et al. 2005): an iteration then costs one prediction pass. `None`: rebuild always.
+    pub freeze_after: Option<usize>,
 }
 
 /// A Q-function learnt by fitted Q-iteration.
@@ -109,15 +112,31 @@ impl FittedQ {
             x.push(t.a as f64);
         }
         let mut y = vec![0.0; data.len()];
+        // The successor states as regression inputs (the action slot is ignored).
+        let mut x2 = Vec::with_capacity(data.len() * d);
+        for t in data {
+            x2.extend_from_slice(&t.s2.as_slice()[..self.obs_dim]);
+            x2.push(0.0);
+        }
+        let mut q2 = vec![0.0; data.len() * self.actions];
         self.model = None;
         for n in 1..=self.params.iterations {
             let t0 = std::time::Instant::now();
-            let this: &FittedQ = self;
-            y.par_iter_mut().zip(data.par_iter()).for_each(|(yi, t)| {
-                *yi = t.r + if t.terminal { 0.0 } else { this.params.gamma * this.value(t.s2.as_slice()) };
+            match &self.model {
+                Some(m) => m.predict_actions_batch(&x2, self.obs_dim, self.actions, &mut q2),
+                None => q2.iter_mut().for_each(|v| *v = 0.0),
+            }
+            let (gamma, actions) = (self.params.gamma, self.actions);
+            y.par_iter_mut().zip(data.par_iter()).zip(q2.par_chunks(actions)).for_each(|((yi, t), q)| {
+                let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                *yi = t.r + if t.terminal { 0.0 } else { gamma * best };
             });
-            let model = ExtraTrees::fit(Samples { x: &x, y: &y, d }, self.params.trees, seed.wrapping_add(n as u64));
-            self.model = Some(model);
+            let frozen = self.params.freeze_after.is_some_and(|k| n > k);
+            let refitted = frozen && self.model.as_mut().is_some_and(|m| m.refit_leaves(&y));
+            if !refitted {
+                self.model =
+                    Some(ExtraTrees::fit(Samples { x: &x, y: &y, d }, self.params.trees, seed.wrapping_add(n as u64)));
+            }
             progress(n, t0.elapsed().as_secs_f64());
         }
     }
