@@ -141,7 +141,9 @@ pub fn build(
     };
     let torso_i = body_index("torso")?;
     let feet_i = [body_index("lleg_foot")?, body_index("rleg_foot")?];
-    let hand_i = body_index("larm_hand").or_else(|_| body_index("larm_forearm")).or_else(|_| body_index("torso"))?;
+    // In the reduced model the hand is merged into its arm's first link, which then carries the
+    // added mass at the merged arm's centre of mass (an approximation of a mass in the hand).
+    let hand_i = body_index("larm_hand").or_else(|_| body_index("larm_link1"))?;
     let sole_geoms = ["lleg_sole", "rleg_sole"].map(|g| robot.geom_name_to_collider.get(g).copied());
     let joint_index: Vec<Option<usize>> =
         Joint::ALL.iter().map(|j| robot.joint_name_to_idx.get(name_of(*j)).copied()).collect();
