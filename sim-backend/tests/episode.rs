@@ -133,3 +133,28 @@ fn the_backend_honours_reset_and_push_without_blocking() {
 fn the_built_in_start_pose_is_the_vendor_walks_first_line() {
     assert_eq!(sim_backend::sim::vendor_start_pose(), *vendor_walk().first_pose());
 }
+
+#[test]
+fn perturbations_change_what_the_feet_carry() {
+    use sim_backend::config::PerturbationConfig;
+    let feet_after_settling = |perturbation: PerturbationConfig| {
+        let mut sim = Sim::new(SimConfig { perturbation, ..SimConfig::default() }).expect("builds");
+        for _ in 0..300 {
+            sim.step();
+        }
+        let mut s = SensorSample::default();
+        sim.sense(&mut s);
+        (s.foot_force_n[0] + s.foot_force_n[1], sim.fall())
+    };
+    let base =
+        PerturbationConfig { ground_roll_rad: 0.0, ground_pitch_rad: 0.0, left_hand_mass_kg: 0.0, friction: 1.0 };
+    let g = 9.81;
+    // One more kilogram in the left hand: one more kilogram on the feet.
+    let (total, fall) = feet_after_settling(PerturbationConfig { left_hand_mass_kg: 1.0, ..base });
+    assert_eq!(fall, None);
+    assert!((total - (7.1599 + 1.0) * g).abs() < 0.02 * 8.16 * g, "{total} N");
+    // On ground tilted 0.1 rad sideways the normal forces carry m g cos θ.
+    let (total, fall) = feet_after_settling(PerturbationConfig { ground_roll_rad: 0.1, ..base });
+    assert_eq!(fall, None);
+    assert!((total - 7.1599 * g * 0.1f64.cos()).abs() < 0.02 * 7.16 * g, "{total} N");
+}
