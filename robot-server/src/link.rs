@@ -84,6 +84,11 @@ impl Shared {
         let _ = self.rt_status.set(status);
     }
 
+    /// Worst wake-up lateness so far, in whole µs (saturating), as frames and status report it.
+    pub fn worst_lateness_us(&self) -> u32 {
+        u32::try_from(self.lateness.max_ns() / 1000).unwrap_or(u32::MAX)
+    }
+
     /// Cycles run so far.
     pub fn cycles(&self) -> u64 {
         self.cycles.load(Ordering::Relaxed)

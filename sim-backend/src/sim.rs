@@ -11,7 +11,7 @@
 
 use proto::backend::SensorSample;
 use proto::msg::GroundTruth;
-use proto::{Joint, JointAngles, JointMap, MAX_VELOCITY_RAD_S};
+use proto::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
@@ -434,13 +434,4 @@ impl std::fmt::Debug for Sim {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Sim").field("cfg", &self.cfg).field("time_s", &self.time_s).finish_non_exhaustive()
     }
-}
-
-/// Every joint's angle, as a map (for tests and tools).
-pub fn joint_angles(sim: &Sim) -> JointMap<f64> {
-    let mut out = JointMap::splat(0.0);
-    for j in Joint::ALL {
-        out[j] = sim.joint_state(j).0;
-    }
-    out
 }

@@ -123,11 +123,6 @@ impl TeachingSignal {
         out
     }
 
-    /// The value of `joint` at `t_s`.
-    pub fn value(&self, joint: Joint, t_s: f64) -> f64 {
-        self.sample(t_s)[joint]
-    }
-
     /// The fundamental frequency at this speed (rad/s).
     pub fn omega(&self) -> f64 {
         2.0 * std::f64::consts::PI / self.period_s * self.speed

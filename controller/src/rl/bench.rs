@@ -239,15 +239,17 @@ pub fn run(
             let mut done = first;
             while done < episodes {
                 let n = per_round.min(episodes - done);
-                let snapshot = q.clone();
-                let mut policy = |o: &Obs, r: &mut ChaCha8Rng| {
-                    if rand::RngExt::random::<f64>(r) < 0.1 {
-                        rand::RngExt::random_range(r, 0..snapshot.actions())
-                    } else {
-                        snapshot.greedy(o.as_slice(), r)
-                    }
+                let more = {
+                    let current = &q;
+                    let mut policy = |o: &Obs, r: &mut ChaCha8Rng| {
+                        if rand::RngExt::random::<f64>(r) < 0.1 {
+                            rand::RngExt::random_range(r, 0..current.actions())
+                        } else {
+                            current.greedy(o.as_slice(), r)
+                        }
+                    };
+                    fqi::collect(env.as_mut(), n, &mut rng, Some(&mut policy))
                 };
-                let more = fqi::collect(env.as_mut(), n, &mut rng, Some(&mut policy));
                 record(&more, &mut history);
                 data.extend(more);
                 q.fit(&data, seed.wrapping_add(done as u64), |_, _| {});

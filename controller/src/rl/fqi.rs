@@ -69,15 +69,6 @@ impl FittedQ {
         self.actions
     }
 
-    /// Q(s, a).
-    pub fn q(&self, s: &[f64], a: usize) -> f64 {
-        let Some(m) = &self.model else { return 0.0 };
-        let mut x = [0.0; super::env::MAX_OBS + 1];
-        x[..self.obs_dim].copy_from_slice(&s[..self.obs_dim]);
-        x[self.obs_dim] = a as f64;
-        m.predict(&x[..=self.obs_dim])
-    }
-
     /// Q(s, a) for every action, into `out` (length = actions), in one descent per tree.
     pub fn q_all(&self, s: &[f64], out: &mut [f64]) {
         let Some(m) = &self.model else {

@@ -135,7 +135,7 @@ impl Relay {
             health: proto::msg::LoopHealth {
                 cycles: self.shared.cycles(),
                 overruns: self.shared.overruns.load(Ordering::Relaxed),
-                worst_lateness_us: u32::try_from(self.shared.lateness.max_ns() / 1000).unwrap_or(u32::MAX),
+                worst_lateness_us: self.shared.worst_lateness_us(),
             },
             controller_connected: self.controller_connected(),
         }

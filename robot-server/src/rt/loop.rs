@@ -223,7 +223,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
         let health = LoopHealth {
             cycles: self.link.shared.cycles() + 1,
             overruns: self.overruns,
-            worst_lateness_us: u32::try_from(self.link.shared.lateness.max_ns() / 1000).unwrap_or(u32::MAX),
+            worst_lateness_us: self.link.shared.worst_lateness_us(),
         };
         let s = &self.sample;
         *self.link.frames.input_buffer_mut() = SensorFrame {
