@@ -64,6 +64,24 @@ fn sarsa_steps_per_s() -> serde_json::Value {
         "steps": n, "steps_per_s": n as f64 / s })
 }
 
+/// One FQI iteration's cost, and where it goes.
+#[derive(serde::Serialize)]
+struct FqiBench {
+    bench: &'static str,
+    tuples: usize,
+    trees: usize,
+    k: usize,
+    n_min: usize,
+    threads: usize,
+    first_iteration_s: f64,
+    /// The second iteration: targets from the first Q, then new trees grown.
+    iteration_s: f64,
+    iteration_targets_s: f64,
+    iteration_tree_growth_s: f64,
+    /// The third: the structures kept, the leaves refitted.
+    iteration_frozen_structure_s: f64,
+}
+
 fn fqi_iteration_s() -> serde_json::Value {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let data: Vec<Transition> = (0..100_000)
@@ -84,9 +102,20 @@ fn fqi_iteration_s() -> serde_json::Value {
     let mut q = FittedQ::new(5, 4, params);
     let mut times = Vec::new();
     q.fit(&data, 3, |_, s| times.push(s));
-    serde_json::json!({ "bench": "fqi_iteration", "tuples": data.len(), "trees": 50, "k": 5, "n_min": 2,
-        "threads": rayon::current_num_threads(), "first_iteration_s": times[0], "iteration_s": times[1],
-        "iteration_frozen_structure_s": times[2] })
+    serde_json::to_value(FqiBench {
+        bench: "fqi_iteration",
+        tuples: data.len(),
+        trees: 50,
+        k: 5,
+        n_min: 2,
+        threads: rayon::current_num_threads(),
+        first_iteration_s: times[0].total_s(),
+        iteration_s: times[1].total_s(),
+        iteration_targets_s: times[1].targets_s,
+        iteration_tree_growth_s: times[1].regression_s,
+        iteration_frozen_structure_s: times[2].total_s(),
+    })
+    .expect("plain numbers serialise")
 }
 
 fn main() {

@@ -74,7 +74,8 @@ fn fitted_q_iteration_climbs_the_hill_and_approaches_value_iteration() {
         2,
         FqiParams {
             trees: ExtraTreesParams { trees: 20, k: 3, n_min: 2 },
-            iterations: 20,
+            // Q_N sees N steps ahead, and the top is 19 steps away.
+            iterations: 30,
             gamma: 0.95,
             freeze_after: None,
         },
@@ -92,10 +93,28 @@ fn fitted_q_iteration_climbs_the_hill_and_approaches_value_iteration() {
         obs = s.obs;
     };
     assert_eq!(reward, 1.0, "reached the top in {steps} steps");
-    // Its value estimate is within 0.06 of the value-iteration baseline (0.440 = γ¹⁶).
+    // Its value estimate is within 0.04 of the value-iteration baseline (0.40 ≈ γ¹⁸).
     let baseline = ValueGrid::solve(201, 201, 0.95, 1e-7).value(-0.5, 0.0);
     let estimate = q.value(&[-0.5, 0.0]);
-    assert!((estimate - baseline).abs() < 0.06, "FQI {estimate} vs value iteration {baseline}");
+    eprintln!(
+        "FQI: top reached in {steps} steps; V(−0.5, 0) {estimate:.3} vs value iteration {baseline:.3}, gap {:.3}",
+        (estimate - baseline).abs()
+    );
+    assert!((estimate - baseline).abs() < 0.04, "FQI {estimate} vs value iteration {baseline}");
+}
+
+#[test]
+fn car_on_the_hill_is_solved_only_by_reaching_the_top() {
+    // One SARSA episode or two FQI episodes do not teach the climb: the greedy policy times out
+    // (return 0) or leaves the hill, and neither counts as solved.
+    for seed in 0..3 {
+        let r = run(EnvName::CarOnTheHill, Algo::Sarsa, seed, 1, None, |_, _| {}).expect("runs");
+        assert!(!r.solved && r.episodes_to_solve.is_none(), "{r:?}");
+        let r = run(EnvName::CarOnTheHill, Algo::Fqi, seed, 2, None, |_, _| {}).expect("runs");
+        assert!(!r.solved && r.episodes_to_solve.is_none(), "{r:?}");
+        let car = r.car_on_the_hill.expect("car scores");
+        assert!(car.grid_discounted_return < car.grid_optimal_return, "{car:?}");
+    }
 }
 
 #[test]

@@ -27,16 +27,16 @@ pub enum ConfigError {
         source: std::io::Error,
     },
     /// The TOML is malformed, has an unknown key or a value of the wrong type.
-    #[error("{origin}: {message}")]
+    #[error("{origin}: {source}")]
     Parse {
         /// The file, or "built-in default".
         origin: String,
-        /// toml's message, which names the key and the line.
-        message: String,
+        /// toml's error, which names the key and the line.
+        source: toml::de::Error,
     },
     /// A `[sim]` value is out of its allowed range (the message names the key).
-    #[error("{0}")]
-    Sim(String),
+    #[error(transparent)]
+    Sim(#[from] sim_backend::config::SimConfigError),
     /// A value is out of its allowed range.
     #[error("{key}: {message}")]
     Invalid {
@@ -110,6 +110,9 @@ pub struct RtConfig {
     /// SCHED_FIFO priority of the relay's threads (the telemetry pump and the tokio workers),
     /// below `priority`; 0 keeps them at normal scheduling.
     pub relay_priority: u8,
+    /// SCHED_FIFO priority of a backend's own thread (the simulated robot's physics), below
+    /// `priority`; 0 keeps it at normal scheduling.
+    pub backend_priority: u8,
     /// Lock all memory with `mlockall`.
     pub lock_memory: bool,
     /// Pin the loop thread to this CPU.
@@ -221,8 +224,8 @@ impl Config {
 
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| ConfigError::Parse { origin: origin.to_owned(), message: e.to_string() })?;
+        let config: Config =
+            toml::from_str(text).map_err(|source| ConfigError::Parse { origin: origin.to_owned(), source })?;
         config.validate()?;
         Ok(config)
     }
@@ -244,6 +247,9 @@ impl Config {
         if r.relay_priority > 0 && r.relay_priority >= r.priority {
             return Err(invalid("rt.relay_priority", "must be below rt.priority, or 0 for normal scheduling"));
         }
+        if r.backend_priority > 0 && r.backend_priority >= r.priority {
+            return Err(invalid("rt.backend_priority", "must be below rt.priority, or 0 for normal scheduling"));
+        }
         check("rt.calibration_ms", r.calibration_ms, 0, 60_000, "ms")?;
         check("rt.request_queue", r.request_queue, 8, 65_536, "entries")?;
         let min_watchdog_ms = (2 * r.period_us).div_ceil(1000);
@@ -255,7 +261,7 @@ impl Config {
             "ms (at least two loop periods)",
         )?;
         self.tilt.validate().map_err(|m| invalid("tilt.time_constant_s", m))?;
-        self.sim.validate().map_err(|e| ConfigError::Sim(e.to_string()))?;
+        self.sim.validate()?;
         self.mock.validate()
     }
 

@@ -4,7 +4,7 @@
 //! gyro into a tilt estimate, interpolates the controller's latest command towards its targets
 //! within the joint and speed limits, writes them, and publishes a sensor frame. A TCP relay
 //! ([`relay`]) on tokio, outside the real-time thread, hands the controller's commands to the
-//! loop and the loop's frames to every client, through the lock-free queues in [`link`].
+//! loop and the loop's frames to every client, through the lock-free queues in [`rt::link`].
 //!
 //! Start one with [`Server::start`]; the `robot-server` binary adds the command line, logging,
 //! systemd readiness and the benchmarks in [`bench`]. The wire protocol is in the `proto` crate.
@@ -14,7 +14,6 @@
 pub mod backend;
 pub mod bench;
 pub mod config;
-pub mod link;
 pub mod relay;
 pub mod rt;
 pub mod server;

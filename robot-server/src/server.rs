@@ -10,9 +10,9 @@ use tokio::sync::watch;
 
 use crate::backend::{self, BuildError};
 use crate::config::Config;
-use crate::link::{Shared, link};
 use crate::relay::{self, Relay, RelayParts, pump};
 use crate::rt::clock::MonotonicClock;
+use crate::rt::link::{Shared, link};
 use crate::rt::sched::RtGrant;
 use crate::rt::{self, LoopParams, RtLoop};
 

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use sd_notify::NotifyState;
 
-use crate::link::Shared;
+use crate::rt::link::Shared;
 
 /// Tells systemd the server is up, with a one-line status.
 pub fn notify_ready(status: &str) {

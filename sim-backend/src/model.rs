@@ -28,11 +28,14 @@ const GROUND_GROUP: Group = Group::GROUP_2;
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     /// The MJCF did not parse.
-    #[error("the HOAP-2 MJCF description does not load: {0}")]
-    Parse(String),
+    #[error("the HOAP-2 MJCF description does not load")]
+    Parse(#[source] rapier3d_mjcf::mjcf_rs::ParseError),
     /// A body, geom or joint the simulation needs is missing.
     #[error("the HOAP-2 MJCF description has no {0}")]
     Missing(String),
+    /// The reduced model could not be made.
+    #[error("cannot make the reduced model")]
+    Reduce(#[from] crate::reduce::ReduceError),
 }
 
 /// A rapier joint standing for one HOAP-2 joint.
@@ -108,8 +111,7 @@ pub struct PhysicsState {
 
 /// The parsed MJCF model for a variant.
 pub fn mjcf_model(kind: ModelKind) -> Result<Model, ModelError> {
-    let mut model =
-        Model::from_str(HOAP2_MJCF, std::path::Path::new(".")).map_err(|e| ModelError::Parse(e.to_string()))?;
+    let mut model = Model::from_str(HOAP2_MJCF, std::path::Path::new(".")).map_err(ModelError::Parse)?;
     if kind == ModelKind::Reduced {
         crate::reduce::weld_walk_constant_joints(&mut model)?;
     }

@@ -16,7 +16,6 @@ use rapier3d_mjcf::mjcf_rs::glam::{DMat3, DQuat, DVec3};
 use rapier3d_mjcf::mjcf_rs::model::Model;
 
 use crate::config::ModelKind;
-use crate::model::ModelError;
 
 /// Joints the reduced model welds, with their (constant) value in the vendor walk, in pulses.
 pub const WELDED_PULSES: [(Joint, i32); 13] = [
@@ -91,8 +90,19 @@ fn to_inertial(mass: f64, com: DVec3, i: DMat3) -> Inertial {
     }
 }
 
+/// The description cannot be reduced.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReduceError {
+    /// A joint to weld is not in the description.
+    #[error("the description has no joint {0} to weld")]
+    NoJoint(Joint),
+    /// A joint to weld is not at its body's origin.
+    #[error("{0}: welding needs the joint at its body's origin")]
+    Offset(Joint),
+}
+
 /// Welds the joints of [`WELDED_PULSES`] and merges their links into their parents.
-pub fn weld_walk_constant_joints(model: &mut Model) -> Result<(), ModelError> {
+pub fn weld_walk_constant_joints(model: &mut Model) -> Result<(), ReduceError> {
     // 1. Replace each welded joint by the fixed rotation it holds.
     for (joint, pulses) in WELDED_PULSES {
         let angle = pulses_to_rad(joint, pulses);
@@ -100,10 +110,10 @@ pub fn weld_walk_constant_joints(model: &mut Model) -> Result<(), ModelError> {
             .bodies
             .iter_mut()
             .find_map(|e| e.body.joints.iter().position(|j| j.name.as_deref() == Some(joint.name())).map(|k| (e, k)))
-            .ok_or_else(|| ModelError::Missing(format!("joint {joint} to weld")))?;
+            .ok_or(ReduceError::NoJoint(joint))?;
         let j = entry.body.joints.remove(k);
         if j.pos != [0.0; 3] {
-            return Err(ModelError::Missing(format!("{joint}: welding needs the joint at its body's origin")));
+            return Err(ReduceError::Offset(joint));
         }
         let axis = DVec3::from_array(j.axis).normalize();
         entry.body.pose *= Pose::from_rotation(DQuat::from_axis_angle(axis, angle));
@@ -191,7 +201,8 @@ mod tests {
 
     #[test]
     fn merging_keeps_mass_and_centre_of_mass() {
-        let full = crate::model::mjcf_model(ModelKind::Full).expect("full");
+        let full = Model::from_str(include_str!("../../config/hoap2/hoap2.xml"), std::path::Path::new("."))
+            .expect("the shipped description parses");
         let mut reduced = full.clone();
         weld_walk_constant_joints(&mut reduced).expect("reduce");
         assert_eq!(full.bodies.len() - 1, 26);

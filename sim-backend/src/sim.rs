@@ -43,6 +43,9 @@ pub enum SimError {
     /// The model did not build.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The simulation thread of [`crate::backend::SimBackend`] could not be started.
+    #[error("cannot start the simulation thread")]
+    Thread(#[source] std::io::Error),
 }
 
 /// Why the robot counts as fallen.
@@ -176,20 +179,6 @@ impl Sim {
     pub fn reset(&mut self) {
         self.state.clone_from(&self.start);
         self.after_restore();
-    }
-
-    /// Takes `spare`, which must hold a copy of the start snapshot, as the new state, and
-    /// returns the old state. Lets a real-time caller reset without allocating: the copying and
-    /// freeing happen elsewhere.
-    pub fn reset_from(&mut self, spare: PhysicsState) -> PhysicsState {
-        let old = std::mem::replace(&mut self.state, spare);
-        self.after_restore();
-        old
-    }
-
-    /// A copy of the start snapshot, for [`Sim::reset_from`].
-    pub fn snapshot(&self) -> PhysicsState {
-        self.start.clone()
     }
 
     fn after_restore(&mut self) {

@@ -106,27 +106,35 @@ fn the_first_seconds_of_the_vendor_walk_move_the_robot_forward() {
 }
 
 #[test]
-fn the_backend_honours_reset_and_push_without_blocking() {
+fn the_backend_steps_on_its_own_thread_and_honours_reset_and_push() {
     use proto::backend::Backend;
     use proto::msg::Push;
     let mut b = sim_backend::backend::SimBackend::new(SimConfig::default()).expect("builds");
-    let start = *b.sim().start_pose();
+    let start = *b.start_pose();
     let mut s = SensorSample::default();
+    b.read(&mut s).expect("read");
+    let at_start = s.truth.expect("sim truth");
     b.push(&Push { force_n: [0.0, 40.0, 0.0], duration_us: 200_000 }).expect("push");
     for _ in 0..300 {
         b.write(&start, 0.001).expect("step");
     }
+    // Two cycles' worth in one write, as after an overrun: 302 steps in all.
+    b.write(&start, 0.002).expect("step");
+    assert!(b.wait_idle(std::time::Duration::from_secs(10)), "the physics thread keeps up");
+    assert_eq!(b.steps(), (302, 302));
     b.read(&mut s).expect("read");
     assert!(s.truth.expect("sim truth").position_m[1] > 0.01, "pushed left: {:?}", s.truth);
+    // Right after a reset, before the thread has applied it, reads give the start stance.
     b.reset().expect("reset");
     b.read(&mut s).expect("read");
-    assert!(s.truth.expect("sim truth").position_m[1].abs() < 1e-9, "back at the start");
-    // A second reset before the helper has copied the next snapshot may be refused, never block;
-    // a few ms later it succeeds.
-    let _ = b.reset();
-    std::thread::sleep(std::time::Duration::from_millis(50));
+    assert_eq!(s.truth.expect("sim truth"), at_start);
     b.write(&start, 0.001).expect("step");
-    b.reset().expect("the next spare is ready");
+    assert!(b.wait_idle(std::time::Duration::from_secs(10)));
+    b.read(&mut s).expect("read");
+    assert!(s.truth.expect("sim truth").position_m[1].abs() < 1e-3, "back at the start: {:?}", s.truth);
+    // Resets in a row are queued, not refused.
+    b.reset().expect("reset");
+    b.reset().expect("reset");
 }
 
 #[test]

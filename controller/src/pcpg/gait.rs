@@ -234,7 +234,7 @@ impl Gait {
             speed: self.network.speed(),
             learn_time_s: self.network.learn_time_s(),
         };
-        let text = serde_json::to_string(&file).map_err(|e| GaitFileError::Format(e.to_string()))?;
+        let text = serde_json::to_string(&file).map_err(GaitFileError::Json)?;
         std::fs::write(path, text).map_err(|source| GaitFileError::Io { path: path.display().to_string(), source })
     }
 
@@ -243,7 +243,7 @@ impl Gait {
     pub fn load(path: &Path, oscillators: Option<usize>) -> Result<Gait, GaitFileError> {
         let text = std::fs::read_to_string(path)
             .map_err(|source| GaitFileError::Io { path: path.display().to_string(), source })?;
-        let f: GaitFile = serde_json::from_str(&text).map_err(|e| GaitFileError::Format(e.to_string()))?;
+        let f: GaitFile = serde_json::from_str(&text).map_err(GaitFileError::Json)?;
         if f.format != FORMAT {
             return Err(GaitFileError::Format(format!("not a PCPG gait file (format {:?})", f.format)));
         }
@@ -264,7 +264,7 @@ impl Gait {
                 f.pcpgs[bad].initial_omegas.len()
             )));
         }
-        let mut network = Network::new(f.params, &f.pcpgs).map_err(|e| GaitFileError::Shape(e.to_string()))?;
+        let mut network = Network::new(f.params, &f.pcpgs).map_err(GaitFileError::Network)?;
         if !network.set_state(&f.state) {
             return Err(GaitFileError::Shape(format!(
                 "state has {} values, the network needs {}",
@@ -274,7 +274,7 @@ impl Gait {
         }
         let mut fixed = JointAngles::splat(0.0);
         for (name, v) in &f.fixed {
-            let j: Joint = name.parse().map_err(|e: proto::joint::UnknownJoint| GaitFileError::Shape(e.to_string()))?;
+            let j: Joint = name.parse().map_err(GaitFileError::Joint)?;
             fixed[j] = *v;
         }
         // The stored frequencies already include the speed factor; record it without rescaling.
@@ -314,6 +314,9 @@ pub enum GaitFileError {
         source: std::io::Error,
     },
     /// Not JSON of the gait format.
+    #[error("not a valid PCPG gait file")]
+    Json(#[source] serde_json::Error),
+    /// JSON, but of another format.
     #[error("not a valid PCPG gait file: {0}")]
     Format(String),
     /// Another version of the format.
@@ -329,4 +332,10 @@ pub enum GaitFileError {
     /// The network in the file does not fit.
     #[error("PCPG gait file of another shape: {0}")]
     Shape(String),
+    /// The network in the file does not build.
+    #[error("PCPG gait file of another shape")]
+    Network(#[source] NetworkError),
+    /// A held joint's name is not a HOAP-2 joint.
+    #[error("PCPG gait file of another shape")]
+    Joint(#[source] proto::joint::UnknownJoint),
 }

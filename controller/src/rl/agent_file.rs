@@ -94,12 +94,12 @@ pub enum AgentFileError {
         found: u32,
     },
     /// The payload does not decode.
-    #[error("{path}: corrupt agent file: {message}")]
+    #[error("{path}: corrupt agent file: {source}")]
     Corrupt {
         /// The file.
         path: String,
-        /// The decoder's message.
-        message: String,
+        /// The encoder's or decoder's error.
+        source: postcard::Error,
     },
 }
 
@@ -107,7 +107,7 @@ pub enum AgentFileError {
 pub fn save(path: &Path, env: &str, agent: &Agent) -> Result<(), AgentFileError> {
     let io = |source| AgentFileError::Io { path: path.display().to_string(), source };
     let payload = postcard::to_allocvec(&Payload { env: env.to_owned(), agent: agent.clone() })
-        .map_err(|e| AgentFileError::Corrupt { path: path.display().to_string(), message: e.to_string() })?;
+        .map_err(|source| AgentFileError::Corrupt { path: path.display().to_string(), source })?;
     let mut bytes = Vec::with_capacity(12 + payload.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&VERSION.to_le_bytes());
@@ -127,6 +127,6 @@ pub fn load(path: &Path) -> Result<(String, Agent), AgentFileError> {
         return Err(AgentFileError::Version { path: p, found });
     }
     let payload: Payload =
-        postcard::from_bytes(&bytes[12..]).map_err(|e| AgentFileError::Corrupt { path: p, message: e.to_string() })?;
+        postcard::from_bytes(&bytes[12..]).map_err(|source| AgentFileError::Corrupt { path: p, source })?;
     Ok((payload.env, payload.agent))
 }

@@ -48,9 +48,11 @@ pub struct BenchReport {
     pub greedy_se: f64,
     /// The benchmark's threshold.
     pub threshold: f64,
-    /// Whether the greedy mean reached the threshold.
+    /// Whether the greedy mean of the final policy reached the threshold.
     pub solved: bool,
-    /// Training episodes after which a 20-episode greedy check first reached the threshold.
+    /// Training episodes from which on the policy stayed solved: the first 20-episode greedy
+    /// check after which every later check, and the final evaluation, reached the threshold.
+    /// `None` when the final policy is not solved.
     pub episodes_to_solve: Option<usize>,
     /// Evaluation episodes.
     pub eval_episodes: usize,
@@ -58,6 +60,59 @@ pub struct BenchReport {
     pub seed: u64,
     /// Wall-clock training time (s).
     pub train_s: f64,
+    /// Car-on-the-hill only: Ernst et al.'s score and its optimum.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub car_on_the_hill: Option<CarScores>,
+}
+
+/// Car-on-the-hill as Ernst et al. (2005) score it: the greedy policy's discounted return
+/// averaged over their 289 start states, beside value iteration's optimum over the same states.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct CarScores {
+    /// Mean discounted return of the greedy policy over the start grid.
+    pub grid_discounted_return: f64,
+    /// Mean of the value-iteration optimum over the start grid.
+    pub grid_optimal_return: f64,
+    /// Steps from (−0.5, 0) to the top under the greedy policy (`None`: it never got there).
+    pub steps_to_top: Option<usize>,
+    /// Fewest steps from (−0.5, 0), from the value-iteration optimum V = γ^(k−1).
+    pub optimal_steps_to_top: usize,
+}
+
+impl CarScores {
+    /// Scores `policy` (state → action).
+    pub fn measure(mut policy: impl FnMut(&[f64]) -> usize) -> CarScores {
+        use super::envs::car_on_hill::{ValueGrid, discounted_return, start_grid};
+        let grid_discounted_return = start_grid().map(|s| discounted_return(s, &mut policy).0).sum::<f64>() / 289.0;
+        let (ret, steps) = discounted_return([-0.5, 0.0], &mut policy);
+        let optimum = ValueGrid::solve(201, 201, 0.95, 1e-7);
+        let v = optimum.value(-0.5, 0.0);
+        CarScores {
+            grid_discounted_return,
+            grid_optimal_return: optimum.grid_mean(),
+            steps_to_top: (ret > 0.0).then_some(steps),
+            optimal_steps_to_top: (v.ln() / 0.95f64.ln()).round() as usize + 1,
+        }
+    }
+}
+
+/// Tracks the greedy checks during training: when the policy last became solved and stayed so.
+#[derive(Clone, Copy, Debug, Default)]
+struct SolvedSince(Option<usize>);
+
+impl SolvedSince {
+    fn check(&mut self, episodes: usize, passed: bool) {
+        self.0 = match (passed, self.0) {
+            (true, Some(k)) => Some(k),
+            (true, None) => Some(episodes),
+            (false, _) => None,
+        };
+    }
+
+    /// The answer, given whether the final evaluation passed.
+    fn finish(self, final_passed: bool, episodes: usize) -> Option<usize> {
+        if final_passed { Some(self.0.unwrap_or(episodes)) } else { None }
+    }
 }
 
 /// Evaluates `policy` greedily over `episodes` evaluation episodes; returns (mean, s.e.).
@@ -164,18 +219,23 @@ impl Outputs {
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
     /// Writing an output failed.
-    #[error("cannot write {path}: {message}")]
+    #[error("cannot write {path}")]
     Write {
         /// The file.
         path: String,
         /// Why.
-        message: String,
+        source: std::io::Error,
     },
+    /// The agent file could not be written.
+    #[error(transparent)]
+    Agent(#[from] agent_file::AgentFileError),
+    /// The curve did not serialise.
+    #[error("cannot serialise the learning curve")]
+    Json(#[source] serde_json::Error),
 }
 
 fn write(path: &Path, text: &str) -> Result<(), BenchError> {
-    std::fs::write(path, text)
-        .map_err(|e| BenchError::Write { path: path.display().to_string(), message: e.to_string() })
+    std::fs::write(path, text).map_err(|source| BenchError::Write { path: path.display().to_string(), source })
 }
 
 /// Trains `algo` on `env` for `episodes` episodes with `seed`, evaluates it, and writes the
@@ -194,8 +254,9 @@ pub fn run(
     let threshold = env.solved_at();
     let t0 = Instant::now();
     let mut history = Vec::with_capacity(episodes);
-    let mut episodes_to_solve = None;
+    let mut since = SolvedSince::default();
     let eval_every = (episodes / 20).max(10);
+    let mut car = None;
     let (agent, (mean, se)) = match algo {
         Algo::Sarsa | Algo::SarsaRbf => {
             let (features, params) = sarsa_setup(env_name, algo == Algo::SarsaRbf);
@@ -203,17 +264,18 @@ pub fn run(
             for k in 1..=episodes {
                 let (ret, steps) = agent.train_episode(env.as_mut(), &mut rng);
                 history.push(Episode { ret, steps });
-                if episodes_to_solve.is_none() && k % eval_every == 0 {
+                if k % eval_every == 0 {
                     let (m, _) = evaluate(env.as_mut(), 20, &mut eval_rng, |o, r| agent.greedy(o, r));
-                    if m >= threshold {
-                        episodes_to_solve = Some(k);
-                    }
+                    since.check(k, m >= threshold);
                 }
                 if k % 10 == 0 {
                     progress(k, episodes);
                 }
             }
             let score = evaluate(env.as_mut(), 100, &mut eval_rng, |o, r| agent.greedy(o, r));
+            if env_name == EnvName::CarOnTheHill {
+                car = Some(CarScores::measure(|s| agent.greedy(&Obs::new(s), &mut eval_rng)));
+            }
             let weights = agent.weights().to_vec();
             (
                 Agent::Sarsa {
@@ -255,26 +317,31 @@ pub fn run(
                 q.fit(&data, seed.wrapping_add(done as u64), |_, _| {});
                 done += n;
                 progress(done, episodes);
-                if episodes_to_solve.is_none() {
-                    let (m, _) = evaluate(env.as_mut(), 20, &mut eval_rng, |o, r| q.greedy(o.as_slice(), r));
-                    if m >= threshold {
-                        episodes_to_solve = Some(done);
-                    }
-                }
+                let (m, _) = evaluate(env.as_mut(), 20, &mut eval_rng, |o, r| q.greedy(o.as_slice(), r));
+                since.check(done, m >= threshold);
             }
             let score = evaluate(env.as_mut(), 100, &mut eval_rng, |o, r| q.greedy(o.as_slice(), r));
+            if env_name == EnvName::CarOnTheHill {
+                car = Some(CarScores::measure(|s| q.greedy(s, &mut eval_rng)));
+            }
             (Agent::Fqi(q), score)
         }
     };
     let train_s = t0.elapsed().as_secs_f64();
     if let Some(o) = out {
         let windows = curve::windows(&history, (history.len() / 50).max(1));
-        let json = serde_json::json!({ "env": env.name(), "algo": algo, "seed": seed, "episodes": history, "windows": windows });
-        write(&o.curve_json, &json.to_string())?;
+        #[derive(Serialize)]
+        struct Run {
+            env: &'static str,
+            algo: Algo,
+            seed: u64,
+        }
+        let file = curve::CurveFile { run: Run { env: env.name(), algo, seed }, episodes: &history, windows: &windows };
+        let json = serde_json::to_string(&file).map_err(BenchError::Json)?;
+        write(&o.curve_json, &json)?;
         let title = format!("{} — {:?}, seed {seed}", env.name(), algo);
         write(&o.curve_svg, &curve::chart(&title, &windows).to_svg(900.0, 450.0))?;
-        agent_file::save(&o.agent, env.name(), &agent)
-            .map_err(|e| BenchError::Write { path: o.agent.display().to_string(), message: e.to_string() })?;
+        agent_file::save(&o.agent, env.name(), &agent)?;
     }
     Ok(BenchReport {
         env: env.name(),
@@ -284,10 +351,11 @@ pub fn run(
         greedy_se: se,
         threshold,
         solved: mean >= threshold,
-        episodes_to_solve,
+        episodes_to_solve: since.finish(mean >= threshold, episodes),
         eval_episodes: 100,
         seed,
         train_s,
+        car_on_the_hill: car,
     })
 }
 

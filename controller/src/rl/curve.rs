@@ -39,6 +39,19 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
+/// A learning curve as written to disk: what was trained (`run`, flattened in), every
+/// episode, and the windows.
+#[derive(Clone, Debug, Serialize)]
+pub struct CurveFile<'a, R: Serialize> {
+    /// What the run was.
+    #[serde(flatten)]
+    pub run: R,
+    /// Every training episode.
+    pub episodes: &'a [Episode],
+    /// The windows summarising them.
+    pub windows: &'a [Window],
+}
+
 /// Summarises `episodes` over consecutive windows of `width`.
 pub fn windows(episodes: &[Episode], width: usize) -> Vec<Window> {
     episodes

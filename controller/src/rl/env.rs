@@ -3,7 +3,8 @@
 //! a discrete action set, which covers the classic benchmarks and the HOAP-2 balance task.
 //!
 //! "Terminated" (the task ended: a goal, a fall) and "truncated" (the step cap) are kept apart:
-//! learning bootstraps from a truncated state but not from a terminated one.
+//! learning bootstraps from a truncated state but not from a terminated one. As in Gymnasium's
+//! `TimeLimit`, an episode that terminates on its last allowed step reports both.
 
 use rand_chacha::ChaCha8Rng;
 
@@ -41,7 +42,8 @@ pub struct Step {
     pub reward: f64,
     /// The episode ended in a terminal state (no bootstrapping from `obs`).
     pub terminated: bool,
-    /// The episode was cut by its step limit (`obs` is not terminal).
+    /// The episode reached its step limit. Both flags are set when it also terminated on that
+    /// step; `terminated` decides whether `obs` is terminal.
     pub truncated: bool,
 }
 

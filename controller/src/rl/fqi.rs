@@ -44,6 +44,22 @@ pub struct FqiParams {
     pub freeze_after: Option<usize>,
 }
 
+/// Where one iteration's time went.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct IterationTime {
+    /// The targets: `max_a Q_{N−1}(s′, a)` for every tuple (s).
+    pub targets_s: f64,
+    /// The regression: growing the trees, or refitting frozen leaves (s).
+    pub regression_s: f64,
+}
+
+impl IterationTime {
+    /// Both parts (s).
+    pub fn total_s(&self) -> f64 {
+        self.targets_s + self.regression_s
+    }
+}
+
 /// A Q-function learnt by fitted Q-iteration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FittedQ {
@@ -94,8 +110,8 @@ impl FittedQ {
         greedy(&q[..self.actions], rng)
     }
 
-    /// Runs the iterations on `data`; `progress(iteration, seconds)` after each.
-    pub fn fit(&mut self, data: &[Transition], seed: u64, mut progress: impl FnMut(usize, f64)) {
+    /// Runs the iterations on `data`; `progress(iteration, time)` after each.
+    pub fn fit(&mut self, data: &[Transition], seed: u64, mut progress: impl FnMut(usize, IterationTime)) {
         let d = self.obs_dim + 1;
         let mut x = Vec::with_capacity(data.len() * d);
         for t in data {
@@ -122,13 +138,14 @@ impl FittedQ {
                 let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 *yi = t.r + if t.terminal { 0.0 } else { gamma * best };
             });
+            let targets_s = t0.elapsed().as_secs_f64();
             let frozen = self.params.freeze_after.is_some_and(|k| n > k);
             let refitted = frozen && self.model.as_mut().is_some_and(|m| m.refit_leaves(&y));
             if !refitted {
                 self.model =
                     Some(ExtraTrees::fit(Samples { x: &x, y: &y, d }, self.params.trees, seed.wrapping_add(n as u64)));
             }
-            progress(n, t0.elapsed().as_secs_f64());
+            progress(n, IterationTime { targets_s, regression_s: t0.elapsed().as_secs_f64() - targets_s });
         }
     }
 }

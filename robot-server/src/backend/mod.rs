@@ -1,8 +1,9 @@
 //! The backends the server can drive, chosen by the configuration.
 //!
 //! All implement [`proto::backend::Backend`]. The mock lives here because it is the server's own
-//! test double; the simulation comes from the `sim-backend` crate (`[sim]` in the configuration). The real HOAP-2's USB link is
-//! not written yet (see `docs/decisions.md`).
+//! test double; the simulation comes from the `sim-backend` crate (`[sim]` in the
+//! configuration) and steps its physics on its own thread at `rt.backend_priority`. The real
+//! HOAP-2's USB link is not written (see `docs/decisions.md`).
 
 pub mod mock;
 
@@ -15,7 +16,7 @@ use crate::config::{BackendChoice, Config};
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
     /// The simulation did not build.
-    #[error("cannot build the simulated HOAP-2: {0}")]
+    #[error("cannot build the simulated HOAP-2")]
     Sim(#[from] sim_backend::SimError),
 }
 
@@ -23,6 +24,13 @@ pub enum BuildError {
 pub fn build(config: &Config) -> Result<Box<dyn Backend>, BuildError> {
     match config.backend.kind {
         BackendChoice::Mock => Ok(Box::new(mock::MockBackend::new(&config.mock, JointAngles::splat(0.0)))),
-        BackendChoice::Sim => Ok(Box::new(sim_backend::backend::SimBackend::new(config.sim.clone())?)),
+        BackendChoice::Sim => {
+            let sim = sim_backend::Sim::new(config.sim.clone())?;
+            let backend = sim_backend::backend::SimBackend::spawn(sim, config.rt.backend_priority)?;
+            if let Some(r) = backend.refusal() {
+                tracing::warn!("{r}");
+            }
+            Ok(Box::new(backend))
+        }
     }
 }

@@ -8,8 +8,8 @@ use serde::Serialize;
 
 use crate::backend::mock::MockBackend;
 use crate::config::{Config, RtConfig};
-use crate::link::link;
 use crate::rt::clock::MonotonicClock;
+use crate::rt::link::link;
 use crate::rt::{self, LoopParams, RtLoop};
 
 /// Wake-up lateness of the loop.

@@ -2,7 +2,7 @@
 //! requests to the loop and the loop's telemetry to everyone.
 //!
 //! It runs on tokio, outside the real-time thread, and meets the loop only through
-//! [`crate::link`]. One connection is one [`session`]; the [`pump`] thread turns the loop's
+//! [`crate::rt::link`]. One connection is one [`session`]; the [`pump`] thread turns the loop's
 //! frames and events into encoded messages that every session sends on its own, so that a slow
 //! client only ever delays itself.
 
@@ -19,8 +19,8 @@ use tokio::net::TcpListener;
 use tokio::sync::{broadcast, watch};
 
 use crate::config::ServerConfig;
-use crate::link::{LoopRequest, Shared};
 use crate::rt::clock::{Clock, MonotonicClock};
+use crate::rt::link::{LoopRequest, Shared};
 
 /// An encoded message for every session, or only for the controller's.
 #[derive(Clone, Debug)]

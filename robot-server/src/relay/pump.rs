@@ -13,8 +13,8 @@ use proto::codec::frame_bytes;
 use proto::msg::{ErrorReport, SensorFrame, ServerMsg};
 use tokio::sync::watch;
 
-use crate::link::LoopEvent;
 use crate::relay::Relay;
+use crate::rt::link::LoopEvent;
 
 /// How long the pump sleeps when the loop does not wake it (it also checks for a stop then).
 const IDLE_WAKE: Duration = Duration::from_millis(10);

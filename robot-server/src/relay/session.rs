@@ -26,8 +26,8 @@ use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 use tokio_util::codec::FramedRead;
 
-use crate::link::LoopRequest;
 use crate::relay::Relay;
+use crate::rt::link::LoopRequest;
 
 /// Replies waiting for the writer; beyond this a non-reading client loses replies.
 const DIRECT_QUEUE: usize = 32;

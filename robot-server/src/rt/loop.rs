@@ -11,9 +11,9 @@ use proto::backend::{Backend, BackendError, SensorSample};
 use proto::msg::{Fault, LoopHealth, SensorFrame, Tilt};
 use proto::tilt::{BiasCalibrator, TiltEstimator, TiltFilter};
 
-use crate::link::{LoopEvent, LoopLink, LoopRequest};
 use crate::rt::clock::{Clock, Pacer};
 use crate::rt::interp::Interpolator;
+use crate::rt::link::{LoopEvent, LoopLink, LoopRequest};
 use crate::rt::supervisor::{Refusal, Supervisor};
 
 /// What the loop needs from the configuration.
@@ -88,7 +88,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
     }
 
     /// The counters shared with the relay.
-    pub fn shared(&self) -> &std::sync::Arc<crate::link::Shared> {
+    pub fn shared(&self) -> &std::sync::Arc<crate::rt::link::Shared> {
         &self.link.shared
     }
 
@@ -97,7 +97,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
         &self.supervisor
     }
 
-    /// Runs cycles on absolute deadlines until [`Shared::request_stop`](crate::link::Shared),
+    /// Runs cycles on absolute deadlines until [`Shared::request_stop`](crate::rt::link::Shared),
     /// then returns the backend.
     pub fn run(mut self) -> B {
         let period_ns = self.period_us * 1000;
@@ -262,7 +262,7 @@ mod tests {
     use super::*;
     use crate::backend::mock::MockBackend;
     use crate::config::MockConfig;
-    use crate::link::{RelayLink, link};
+    use crate::rt::link::{RelayLink, link};
     use proto::msg::{JointCommand, ServerState};
     use proto::{Joint, JointAngles};
 

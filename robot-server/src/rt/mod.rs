@@ -6,6 +6,7 @@
 pub mod clock;
 pub mod histogram;
 pub mod interp;
+pub mod link;
 pub mod r#loop;
 pub mod sched;
 pub mod supervisor;

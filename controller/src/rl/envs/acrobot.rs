@@ -128,7 +128,7 @@ impl Environment for Acrobot {
             obs: self.obs(),
             reward: if terminated { 0.0 } else { -1.0 },
             terminated,
-            truncated: !terminated && self.steps >= self.max_steps(),
+            truncated: self.steps >= self.max_steps(),
         }
     }
 }

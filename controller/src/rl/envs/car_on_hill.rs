@@ -1,8 +1,15 @@
-//! Car-on-the-hill (Ernst, Geurts and Wehenkel, 2005): a car on the hill H(p) = p² + p for
-//! p < 0 and p/√(1 + 5p²) otherwise must reach p > 1 with |s| ≤ 3, pushing with u = ±4.
+//! Car-on-the-hill (Ernst, Geurts and Wehenkel, 2005, appendix A.2): a car on the hill
+//! H(p) = p² + p for p < 0 and p/√(1 + 5p²) otherwise must reach p > 1 with |s| ≤ 3, pushing
+//! with u = ±4:
+//!
+//! ```text
+//! ṗ = s,   ṡ = u / (m (1 + H′²)) − g H′ / (1 + H′²) − s² H′ H″ / (1 + H′²)
+//! ```
+//!
 //! m = 1, g = 9.81; each 0.1 s step integrates the dynamics with Euler at 1 ms; γ = 0.95.
 //! Reward +1 on reaching the top, −1 on leaving at the bottom (p < −1) or too fast (|s| > 3),
-//! 0 otherwise; the episode ends then.
+//! 0 otherwise; the episode ends then. Ernst et al. score a policy by its discounted return
+//! averaged over a 17 × 17 grid of start states ([`start_grid`]).
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -36,7 +43,7 @@ pub fn transition(mut p: f64, mut s: f64, u: f64) -> (f64, f64) {
     for _ in 0..n {
         let (h1, h2) = hill_slopes(p);
         let q = 1.0 + h1 * h1;
-        let acc = u / (M * q.sqrt()) - G * h1 / q - s * s * h1 * h2 / q;
+        let acc = u / (M * q) - G * h1 / q - s * s * h1 * h2 / q;
         p += EULER_STEP * s;
         s += EULER_STEP * acc;
     }
@@ -91,8 +98,9 @@ impl Environment for CarOnTheHill {
         100
     }
     fn solved_at(&self) -> f64 {
-        // Reaching the top is +1, discounted: from (−0.5, 0) the optimal policy earns γ^k.
-        0.0
+        // Evaluation starts at (−0.5, 0) and the return is +1 only on reaching the top: solved
+        // means every evaluation episode got there (a timeout scores 0).
+        1.0
     }
     fn reset(&mut self, rng: &mut ChaCha8Rng) -> Obs {
         // Episodes for collecting tuples start anywhere in the state space (Ernst et al.).
@@ -110,13 +118,31 @@ impl Environment for CarOnTheHill {
         self.state = [p, s];
         self.steps += 1;
         let (r, terminated) = reward(p, s);
-        Step {
-            obs: Obs::new(&self.state),
-            reward: r,
-            terminated,
-            truncated: !terminated && self.steps >= self.max_steps(),
+        Step { obs: Obs::new(&self.state), reward: r, terminated, truncated: self.steps >= self.max_steps() }
+    }
+}
+
+/// Ernst et al.'s start states for scoring a policy: p ∈ {−1, −0.875, …, 1} × s ∈ {−3, −2.625,
+/// …, 3}, 289 in all.
+pub fn start_grid() -> impl Iterator<Item = [f64; 2]> {
+    (0..17).flat_map(|i| (0..17).map(move |j| [-1.0 + 0.125 * f64::from(i), -3.0 + 0.375 * f64::from(j)]))
+}
+
+/// A policy's discounted return from `start`, over at most 100 steps (γ¹⁰⁰ < 0.006), and the
+/// steps it took.
+pub fn discounted_return(start: [f64; 2], mut policy: impl FnMut(&[f64]) -> usize) -> (f64, usize) {
+    let mut env = CarOnTheHill::default();
+    env.set_state(start);
+    let (mut ret, mut discount) = (0.0, 1.0);
+    for k in 1..=env.max_steps() {
+        let s = env.step(policy(&env.state));
+        ret += discount * s.reward;
+        discount *= env.gamma();
+        if s.terminated || s.truncated {
+            return (ret, k);
         }
     }
+    (ret, env.max_steps())
 }
 
 /// The optimal value function of car-on-the-hill, by value iteration on a grid over
@@ -165,6 +191,11 @@ impl ValueGrid {
 
     fn point(&self, i: usize, j: usize) -> (f64, f64) {
         (-1.0 + 2.0 * i as f64 / (self.n_p - 1) as f64, -3.0 + 6.0 * j as f64 / (self.n_s - 1) as f64)
+    }
+
+    /// The mean of V over [`start_grid`]: the best score a policy can reach there.
+    pub fn grid_mean(&self) -> f64 {
+        start_grid().map(|[p, s]| self.value(p, s)).sum::<f64>() / 289.0
     }
 
     /// V(p, s), bilinearly interpolated.

@@ -70,11 +70,6 @@ impl Environment for MountainCar {
         self.state = [position, velocity];
         self.steps += 1;
         let terminated = position >= GOAL_POSITION && velocity >= GOAL_VELOCITY;
-        Step {
-            obs: Obs::new(&self.state),
-            reward: -1.0,
-            terminated,
-            truncated: !terminated && self.steps >= self.max_steps(),
-        }
+        Step { obs: Obs::new(&self.state), reward: -1.0, terminated, truncated: self.steps >= self.max_steps() }
     }
 }
