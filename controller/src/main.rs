@@ -172,7 +172,7 @@ fn pcpg_learn(
     );
     bar.set_message("learning");
     let (gait, report, traces) =
-        learn(&teach, (variant != controller::pcpg::learn::Variant::Thesis).then_some(&raw), &plan, |done, _| {
+        learn(&teach, Some(&raw), &plan, |done, _| {
             bar.set_position(done as u64);
             if done > learn_s {
                 bar.set_message("running free");
@@ -189,24 +189,15 @@ fn pcpg_learn(
     std::fs::write(&phase_svg, plots::phase_chart(&traces, learn_s).to_svg(1100.0, 400.0))
         .with_context(|| format!("writing {}", phase_svg.display()))?;
     eprintln!("wrote {}, {} and {}", out.display(), error_svg.display(), phase_svg.display());
-    println!(
-        "{}",
-        serde_json::to_string(&serde_json::json!({
-            "variant": variant,
-            "speed": speed,
-            "oscillators": oscillators,
-            "max_abs_error_rad": report.max_abs_error_rad,
-            "rms_error_rad": report.rms_error_rad,
-            "free_run_s": report.free_run_s,
-            "max_abs_error_late_learning_rad": report.max_abs_error_late_learning_rad,
-            "max_abs_error_vs_raw_rad": report.max_abs_error_vs_raw_rad,
-            "max_abs_error_fast_rad": report.max_abs_error_fast_rad,
-            "rms_error_fast_rad": report.rms_error_fast_rad,
-            "learn_s": report.learn_s,
-            "wall_s": report.wall_s,
-            "joints": report.joints,
-        }))?
-    );
+    /// The summary line: what was learnt, then the report.
+    #[derive(serde::Serialize)]
+    struct Summary<'a> {
+        variant: controller::pcpg::learn::Variant,
+        speed: f64,
+        #[serde(flatten)]
+        report: &'a controller::pcpg::learn::LearnReport,
+    }
+    println!("{}", serde_json::to_string(&Summary { variant, speed, report: &report })?);
     Ok(())
 }
 

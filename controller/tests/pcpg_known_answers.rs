@@ -44,6 +44,7 @@ fn one_oscillator_learns_the_frequency_faster_with_larger_epsilon_and_keeps_it()
     let (fast, mut net) = learn_30(2.0, 150.0);
     let (slow, _) = learn_30(1.0, 150.0);
     let fast = fast.expect("ε = 2 reaches 1% of 30 rad/s within 150 s");
+    eprintln!("ω from 40 to within 1% of 30 rad/s: ε = 2 in {fast:.1} s, ε = 1 in {slow:?} s");
     assert!(slow.is_none_or(|s| s > fast), "ε = 1 is slower: {slow:?} vs {fast}");
     assert!((net.omega(0, 0) - 30.0).abs() < 0.3, "ω = {}", net.omega(0, 0));
     // Input removed: ω stays.

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::joint::{Joint, JointAngles, JointMap};
 
 /// The protocol version this crate speaks.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 /// Longest accepted shared token, in bytes.
 pub const MAX_TOKEN_LEN: usize = 64;
 /// Longest free-text detail in an error report, in bytes.
@@ -231,6 +231,26 @@ pub struct LoopHealth {
     pub overruns: u64,
     /// Worst wake-up lateness seen since start (µs).
     pub worst_lateness_us: u32,
+    /// Worst compute time of one cycle seen since start, from wake-up to the end of its work
+    /// (µs).
+    pub worst_compute_us: u32,
+}
+
+/// The loop's timing since start, as percentiles of 1 µs histograms (µs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LoopTiming {
+    /// Median wake-up lateness.
+    pub lateness_p50_us: u32,
+    /// 99th percentile of the wake-up lateness.
+    pub lateness_p99_us: u32,
+    /// Worst wake-up lateness.
+    pub lateness_max_us: u32,
+    /// Median compute time of a cycle.
+    pub compute_p50_us: u32,
+    /// 99th percentile of the compute time.
+    pub compute_p99_us: u32,
+    /// Worst compute time.
+    pub compute_max_us: u32,
 }
 
 /// What the robot did in one loop cycle. Sent to every client after every cycle, newest first:
@@ -290,6 +310,9 @@ pub struct RtStatus {
     pub memory_locked: bool,
     /// The CPU the loop is pinned to, if any.
     pub cpu: Option<u16>,
+    /// The CPU wake-up latency the server holds through `/dev/cpu_dma_latency` (µs), if that
+    /// was granted: it keeps the processors out of idle states slower to leave.
+    pub cpu_dma_latency_us: Option<u32>,
 }
 
 /// The server's state, sent after the welcome and whenever the state or fault changes.
@@ -303,6 +326,8 @@ pub struct StatusReport {
     pub rt: RtStatus,
     /// Loop timing.
     pub health: LoopHealth,
+    /// Loop timing percentiles.
+    pub timing: LoopTiming,
     /// Whether a controller is connected.
     pub controller_connected: bool,
 }

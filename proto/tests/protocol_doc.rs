@@ -48,7 +48,7 @@ fn examples() -> Vec<(&'static str, Example)> {
         tilt: Tilt { roll_rad: 0.0, pitch_rad: 0.0 },
         foot_force_n: [35.0, 35.0],
         last_command_seq: 42,
-        health: LoopHealth { cycles: 1500, overruns: 0, worst_lateness_us: 87 },
+        health: LoopHealth { cycles: 1500, overruns: 0, worst_lateness_us: 87, worst_compute_us: 312 },
         truth: Some(GroundTruth {
             position_m: [0.25, 0.0, 0.27],
             roll_pitch_yaw_rad: [0.0; 3],
@@ -68,7 +68,7 @@ fn examples() -> Vec<(&'static str, Example)> {
         (
             "welcome",
             Server(ServerMsg::HelloReply(HelloReply::Accepted(Welcome {
-                version: 1,
+                version: PROTOCOL_VERSION,
                 session: 3,
                 role: Role::Controller,
                 period_us: 1000,
@@ -79,7 +79,7 @@ fn examples() -> Vec<(&'static str, Example)> {
         (
             "rejected",
             Server(ServerMsg::HelloReply(HelloReply::Rejected(Rejection {
-                version: 1,
+                version: PROTOCOL_VERSION,
                 reason: RejectReason::ControllerPresent,
             }))),
         ),
@@ -89,8 +89,16 @@ fn examples() -> Vec<(&'static str, Example)> {
             Server(ServerMsg::Status(StatusReport {
                 state: ServerState::Faulted,
                 fault: Some(Fault::WatchdogTimeout),
-                rt: RtStatus { fifo_priority: Some(80), memory_locked: true, cpu: Some(1) },
-                health: LoopHealth { cycles: 20_000, overruns: 2, worst_lateness_us: 412 },
+                rt: RtStatus { fifo_priority: Some(80), memory_locked: true, cpu: Some(1), cpu_dma_latency_us: Some(0) },
+                health: LoopHealth { cycles: 20_000, overruns: 2, worst_lateness_us: 412, worst_compute_us: 95 },
+                timing: LoopTiming {
+                    lateness_p50_us: 14,
+                    lateness_p99_us: 49,
+                    lateness_max_us: 412,
+                    compute_p50_us: 6,
+                    compute_p99_us: 11,
+                    compute_max_us: 95,
+                },
                 controller_connected: true,
             })),
         ),

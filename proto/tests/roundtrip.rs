@@ -53,10 +53,24 @@ fn fault() -> impl Strategy<Value = Option<Fault>> {
 }
 
 fn health() -> impl Strategy<Value = LoopHealth> {
-    (any::<u64>(), any::<u64>(), any::<u32>()).prop_map(|(cycles, overruns, worst_lateness_us)| LoopHealth {
-        cycles,
-        overruns,
-        worst_lateness_us,
+    (any::<u64>(), any::<u64>(), any::<u32>(), any::<u32>()).prop_map(
+        |(cycles, overruns, worst_lateness_us, worst_compute_us)| LoopHealth {
+            cycles,
+            overruns,
+            worst_lateness_us,
+            worst_compute_us,
+        },
+    )
+}
+
+fn timing() -> impl Strategy<Value = LoopTiming> {
+    proptest::array::uniform6(any::<u32>()).prop_map(|t| LoopTiming {
+        lateness_p50_us: t[0],
+        lateness_p99_us: t[1],
+        lateness_max_us: t[2],
+        compute_p50_us: t[3],
+        compute_p99_us: t[4],
+        compute_max_us: t[5],
     })
 }
 
@@ -145,14 +159,22 @@ fn server_msg() -> impl Strategy<Value = ServerMsg> {
         ][usize::from(r)];
         ServerMsg::HelloReply(HelloReply::Rejected(Rejection { version, reason }))
     });
-    let status = (state(), fault(), proptest::option::of(1..=99u8), any::<bool>(), proptest::option::of(any::<u16>()))
-        .prop_flat_map(|(state, fault, fifo, locked, cpu)| {
-            (health(), any::<bool>()).prop_map(move |(health, controller_connected)| {
+    let status = (
+        state(),
+        fault(),
+        proptest::option::of(1..=99u8),
+        any::<bool>(),
+        proptest::option::of(any::<u16>()),
+        proptest::option::of(any::<u32>()),
+    )
+        .prop_flat_map(|(state, fault, fifo, locked, cpu, dma)| {
+            (health(), timing(), any::<bool>()).prop_map(move |(health, timing, controller_connected)| {
                 ServerMsg::Status(StatusReport {
                     state,
                     fault,
-                    rt: RtStatus { fifo_priority: fifo, memory_locked: locked, cpu },
+                    rt: RtStatus { fifo_priority: fifo, memory_locked: locked, cpu, cpu_dma_latency_us: dma },
                     health,
+                    timing,
                     controller_connected,
                 })
             })

@@ -52,7 +52,7 @@ fn invalid(key: &'static str, message: impl Into<String>) -> ConfigError {
 }
 
 /// Which robot the server drives.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum BackendChoice {
     /// The servo-lag test double with a synthetic IMU.
@@ -117,6 +117,10 @@ pub struct RtConfig {
     pub lock_memory: bool,
     /// Pin the loop thread to this CPU.
     pub cpu: Option<u16>,
+    /// Hold the CPUs' wake-up latency at this many µs through `/dev/cpu_dma_latency` while
+    /// the server runs (0: no idle state slower than polling), as cyclictest does; None leaves
+    /// the idle states alone.
+    pub cpu_dma_latency_us: Option<u32>,
     /// Time spent measuring the gyro bias at start-up, robot held still (ms).
     pub calibration_ms: u32,
     /// Capacity of the relay-to-loop request queue.
@@ -249,6 +253,9 @@ impl Config {
         }
         if r.backend_priority > 0 && r.backend_priority >= r.priority {
             return Err(invalid("rt.backend_priority", "must be below rt.priority, or 0 for normal scheduling"));
+        }
+        if let Some(l) = r.cpu_dma_latency_us {
+            check("rt.cpu_dma_latency_us", l, 0, 1_000_000, "µs")?;
         }
         check("rt.calibration_ms", r.calibration_ms, 0, 60_000, "ms")?;
         check("rt.request_queue", r.request_queue, 8, 65_536, "entries")?;

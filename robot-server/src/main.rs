@@ -44,8 +44,11 @@ enum Command {
         /// The file.
         file: PathBuf,
     },
-    /// Run the loop alone with the mock backend and report wake-up lateness.
+    /// Run the loop alone and report its wake-up lateness and compute time.
     BenchLoop {
+        /// The robot behind the loop.
+        #[arg(long, value_enum, default_value = "mock")]
+        backend: BackendChoice,
         /// Duration (s).
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
@@ -55,6 +58,13 @@ enum Command {
         /// Pin the loop to this CPU.
         #[arg(long)]
         cpu: Option<u16>,
+        /// Hold /dev/cpu_dma_latency at this many µs while the loop runs, as the server does by
+        /// default (and cyclictest); `--no-latency-request` leaves the idle states alone.
+        #[arg(long, default_value_t = 0)]
+        cpu_dma_latency_us: u32,
+        /// Do not request a CPU wake-up latency.
+        #[arg(long)]
+        no_latency_request: bool,
     },
     /// Measure the command-to-applied round trip over loopback with the mock backend.
     BenchRtt {
@@ -173,10 +183,17 @@ fn main() -> Result<()> {
             println!("{config:#?}");
             Ok(())
         }
-        Command::BenchLoop { seconds, priority, cpu } => {
+        Command::BenchLoop { backend, seconds, priority, cpu, cpu_dma_latency_us, no_latency_request } => {
             check_duration("seconds", seconds, 3600.0)?;
             check_priority(priority)?;
-            let (report, refusals) = bench::loop_timing::run(seconds, priority, cpu)?;
+            let cpu_dma_latency_us = (!no_latency_request).then_some(cpu_dma_latency_us);
+            let (report, refusals) = bench::loop_timing::run(bench::loop_timing::LoopBench {
+                seconds,
+                cpu_dma_latency_us,
+                priority,
+                cpu,
+                backend,
+            })?;
             for r in refusals {
                 tracing::warn!("{r}");
             }

@@ -4,10 +4,10 @@
 //! for training. Unknown keys are refused; [`SimConfig::validate`] names the key of any value out
 //! of range. [`SimConfig::default`] is the model this project calibrated (see `docs/decisions.md`).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Which description of the robot to simulate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
     /// All 25 joints, as in `config/hoap2/hoap2.xml`. What the server serves.
@@ -19,7 +19,7 @@ pub enum ModelKind {
 }
 
 /// How rapier represents the joints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum JointModel {
     /// Reduced coordinates (rapier multibody): joints hold exactly.

@@ -4,11 +4,11 @@
 //!   [`reduce`] makes the reduced training model; [`pose`] places it.
 //! - [`sim::Sim`] is one simulation: servos, sensors, the episode API (reset to a snapshot, fall
 //!   detection, pushes, perturbations from [`config::SimConfig`]).
-//! - [`playback`] plays a vendor motion at a speed factor; [`backend::SimBackend`] puts a `Sim`
-//!   behind [`proto::backend::Backend`] for the robot-server.
+//! - [`playback`] plays a vendor motion at a speed factor; [`backend::SimBackend`] runs a `Sim`
+//!   on its own thread behind [`proto::backend::Backend`] for the robot-server.
 //!
-//! Not here: control. The controller crate drives a `Sim` for training, the server drives it
-//! in real time.
+//! Not here: control. A program steps a `Sim` directly and as fast as it can (the `sim-walk`
+//! and `sim-bench` tools here); the robot-server steps it in real time through `SimBackend`.
 
 pub mod backend;
 pub mod config;

@@ -76,6 +76,8 @@ pub struct JointError {
     pub max_abs_error_rad: f64,
     /// RMS while running free (rad).
     pub rms_error_rad: f64,
+    /// Max |error| while running free against the raw vendor cycle, if given (rad).
+    pub max_abs_error_vs_raw_rad: Option<f64>,
 }
 
 /// The outcome of a learning run.
@@ -89,9 +91,12 @@ pub struct LearnReport {
     pub free_run_s: f64,
     /// Max |error| over the last 50 s of learning (rad).
     pub max_abs_error_late_learning_rad: f64,
-    /// Max |error| while running free against the raw vendor cycle, when the teaching signal
-    /// was smoothed (rad).
+    /// Max |error| while running free against the raw vendor cycle, if given (rad).
     pub max_abs_error_vs_raw_rad: Option<f64>,
+    /// The best any network of `oscillators` oscillators per joint can do against the raw
+    /// cycle: its content beyond that many harmonics (max over the learnt joints, rad), if the
+    /// raw cycle was given.
+    pub raw_cycle_floor_rad: Option<f64>,
     /// Max |error| against the 1.5× signal after scaling the frequencies (rad), if measured.
     pub max_abs_error_fast_rad: Option<f64>,
     /// RMS against the 1.5× signal (rad), if measured.
@@ -118,7 +123,8 @@ pub struct Traces {
 }
 
 /// Learns `teach` with `plan`; `progress(done_s, total_s)` is called now and then. If `raw` is
-/// given, the free run is also measured against it (the unsmoothed vendor cycle).
+/// given, the free run is also measured against it (the unsmoothed vendor cycle; for the
+/// thesis recipe it is the teaching signal itself).
 pub fn learn(
     teach: &TeachingSignal,
     raw: Option<&TeachingSignal>,
@@ -171,7 +177,7 @@ pub fn learn(
     gait.network.set_coupling(true);
     let (mut sum_sq, mut max, mut n) = (vec![0.0; LEARNT_JOINTS.len()], vec![0.0f64; LEARNT_JOINTS.len()], 0u64);
     let steps = (plan.free_s / plan.free_dt_s).round() as u64;
-    let mut raw_max = 0.0f64;
+    let mut raw_max = vec![0.0f64; LEARNT_JOINTS.len()];
     for k in 0..steps {
         gait.step(plan.free_dt_s, None);
         let t = gait.network.time_s();
@@ -184,8 +190,8 @@ pub fn learn(
         }
         if let Some(r) = raw {
             let reference = r.sample(t);
-            for j in LEARNT_JOINTS {
-                raw_max = raw_max.max((reference[j] - out[j]).abs());
+            for (i, j) in LEARNT_JOINTS.iter().enumerate() {
+                raw_max[i] = raw_max[i].max((reference[*j] - out[*j]).abs());
             }
         }
         n += 1;
@@ -204,6 +210,7 @@ pub fn learn(
             joint: j.name(),
             max_abs_error_rad: max[i],
             rms_error_rad: (sum_sq[i] / n.max(1) as f64).sqrt(),
+            max_abs_error_vs_raw_rad: raw.map(|_| raw_max[i]),
         })
         .collect();
 
@@ -237,7 +244,8 @@ pub fn learn(
         rms_error_rad: (all_sq / (n.max(1) * LEARNT_JOINTS.len() as u64) as f64).sqrt(),
         free_run_s: plan.free_s,
         max_abs_error_late_learning_rad: late_max,
-        max_abs_error_vs_raw_rad: raw.map(|_| raw_max),
+        max_abs_error_vs_raw_rad: raw.map(|_| raw_max.iter().copied().fold(0.0, f64::max)),
+        raw_cycle_floor_rad: raw.map(|r| r.truncation_error(plan.oscillators).1),
         max_abs_error_fast_rad: fast_max,
         rms_error_fast_rad: fast_rms,
         joints,

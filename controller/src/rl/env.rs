@@ -1,6 +1,6 @@
 //! The environment and agent interfaces, shaped after Gymnasium: `reset(seed) → observation`,
-//! `step(action) → (observation, reward, terminated, truncated)`. A small continuous state and
-//! a discrete action set, which covers the classic benchmarks and the HOAP-2 balance task.
+//! `step(action) → (observation, reward, terminated, truncated)`: a small continuous state and
+//! a discrete action set, as the classic benchmarks and the thesis's balance task have.
 //!
 //! "Terminated" (the task ended: a goal, a fall) and "truncated" (the step cap) are kept apart:
 //! learning bootstraps from a truncated state but not from a terminated one. As in Gymnasium's

@@ -3,7 +3,8 @@
 //! traces, and an exploration policy.
 //!
 //! `δ = r + γ Q(s′, a′) − Q(s, a)` (no bootstrap from a terminal s′), `e ← γλe + ∇Q(s, a)`,
-//! `θ ← θ + αδe`. Traces are kept sparse: only weights with a trace above 10⁻³ are touched.
+//! `θ ← θ + αδe`. Traces are kept sparse: a trace that decays below 10⁻² is dropped, so a step
+//! touches only the weights of recently active features.
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -39,7 +40,7 @@ pub struct SarsaParams {
     pub initial_weight: f64,
 }
 
-/// Traces below this are dropped: with γλ = 0.9 a trace lives about 65 steps.
+/// Traces below this are dropped: with γλ = 0.9 a trace of 1 lives 44 steps (0.9⁴⁴ < 10⁻²).
 const TRACE_FLOOR: f64 = 1e-2;
 
 /// A SARSA(λ) agent over features `F`.

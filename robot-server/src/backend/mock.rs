@@ -72,11 +72,9 @@ impl MockBackend {
         (a * s, a * w * c, -a * w * w * s)
     }
 
-    /// A standard normal sample (Box–Muller).
+    /// A standard normal sample.
     fn gaussian(&mut self) -> f64 {
-        let u1: f64 = 1.0 - self.rng.random::<f64>(); // (0, 1]
-        let u2: f64 = self.rng.random::<f64>();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        self.rng.sample(rand_distr::StandardNormal)
     }
 }
 

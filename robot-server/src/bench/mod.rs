@@ -1,7 +1,8 @@
 //! Benchmarks and measurements behind the `bench-*` subcommands. Each returns a report that
 //! the binary prints as one JSON line.
 //!
-//! - [`loop_timing`]: the loop alone with the mock backend: wake-up lateness percentiles;
+//! - [`loop_timing`]: the loop alone with the mock or the simulated robot: wake-up lateness and
+//!   compute-time percentiles;
 //! - [`rtt`]: a command's round trip over loopback, until a frame shows it applied;
 //! - [`tilt_drift`]: the tilt estimators over minutes of a biased, noisy, quantised gyro.
 

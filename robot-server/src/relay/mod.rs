@@ -136,7 +136,9 @@ impl Relay {
                 cycles: self.shared.cycles(),
                 overruns: self.shared.overruns.load(Ordering::Relaxed),
                 worst_lateness_us: self.shared.worst_lateness_us(),
+                worst_compute_us: self.shared.worst_compute_us(),
             },
+            timing: self.shared.timing(),
             controller_connected: self.controller_connected(),
         }
     }

@@ -1,4 +1,5 @@
-//! A lock-free histogram of wake-up lateness, written by the loop and read by anyone.
+//! A lock-free histogram of durations (the loop's wake-up lateness and compute time), written
+//! by the loop and read by anyone.
 //!
 //! Buckets are 1 µs wide up to 2 ms and 100 µs wide up to 100 ms; later wake-ups fall in one
 //! overflow bucket, and the exact maximum is kept apart. The loop is the only writer, so a
@@ -10,7 +11,7 @@ const FINE_BUCKETS: usize = 2000; // 0..2 ms at 1 µs
 const COARSE_BUCKETS: usize = 980; // 2..100 ms at 100 µs
 const BUCKETS: usize = FINE_BUCKETS + COARSE_BUCKETS + 1;
 
-/// Lateness counts. Create it before the loop starts; recording never allocates.
+/// Duration counts. Create it before the loop starts; recording never allocates.
 pub struct LatencyHistogram {
     buckets: Box<[AtomicU64]>,
     count: AtomicU64,
@@ -55,7 +56,7 @@ impl LatencyHistogram {
         }
     }
 
-    /// Records one lateness. Only one thread may record.
+    /// Records one duration. Only one thread may record.
     pub fn record(&self, lateness_ns: u64) {
         let b = &self.buckets[bucket_of(lateness_ns)];
         b.store(b.load(Ordering::Relaxed) + 1, Ordering::Relaxed);

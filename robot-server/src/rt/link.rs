@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use proto::backend::BackendError;
-use proto::msg::{Fault, JointCommand, Push, RtStatus, SensorFrame, ServerState};
+use proto::msg::{Fault, JointCommand, LoopTiming, Push, RtStatus, SensorFrame, ServerState};
 
 use crate::rt::histogram::LatencyHistogram;
 use crate::rt::supervisor::Refusal;
@@ -57,6 +57,10 @@ pub enum LoopEvent {
     Backend(BackendError),
 }
 
+fn whole_us(ns: u64) -> u32 {
+    u32::try_from(ns / 1000).unwrap_or(u32::MAX)
+}
+
 /// Counters and flags both sides read.
 #[derive(Default)]
 pub struct Shared {
@@ -68,6 +72,8 @@ pub struct Shared {
     pub stop: AtomicBool,
     /// Wake-up lateness of every cycle.
     pub lateness: LatencyHistogram,
+    /// Compute time of every cycle: from its wake-up to the end of its work.
+    pub compute: LatencyHistogram,
     /// Events dropped because the event ring was full.
     pub dropped_events: AtomicU64,
     rt_status: OnceLock<RtStatus>,
@@ -86,7 +92,26 @@ impl Shared {
 
     /// Worst wake-up lateness so far, in whole µs (saturating), as frames and status report it.
     pub fn worst_lateness_us(&self) -> u32 {
-        u32::try_from(self.lateness.max_ns() / 1000).unwrap_or(u32::MAX)
+        whole_us(self.lateness.max_ns())
+    }
+
+    /// Worst compute time of a cycle so far, in whole µs (saturating).
+    pub fn worst_compute_us(&self) -> u32 {
+        whole_us(self.compute.max_ns())
+    }
+
+    /// Lateness and compute-time percentiles so far (copies both histograms: not for the loop).
+    pub fn timing(&self) -> LoopTiming {
+        let (l, c) = (self.lateness.snapshot(), self.compute.snapshot());
+        let us = |v: f64| if v >= f64::from(u32::MAX) { u32::MAX } else { v.ceil() as u32 };
+        LoopTiming {
+            lateness_p50_us: us(l.quantile_us(0.5)),
+            lateness_p99_us: us(l.quantile_us(0.99)),
+            lateness_max_us: self.worst_lateness_us(),
+            compute_p50_us: us(c.quantile_us(0.5)),
+            compute_p99_us: us(c.quantile_us(0.99)),
+            compute_max_us: self.worst_compute_us(),
+        }
     }
 
     /// Cycles run so far.

@@ -108,7 +108,9 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
             let woke_ns = self.clock.now_ns();
             self.link.shared.lateness.record(woke_ns.saturating_sub(pacer.deadline_ns()));
             self.cycle(woke_ns, periods);
-            periods = pacer.advance(self.clock.now_ns());
+            let done_ns = self.clock.now_ns();
+            self.link.shared.compute.record(done_ns.saturating_sub(woke_ns));
+            periods = pacer.advance(done_ns);
             self.overruns = pacer.overruns();
             self.link.shared.overruns.store(self.overruns, Ordering::Relaxed);
         }
@@ -224,6 +226,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
             cycles: self.link.shared.cycles() + 1,
             overruns: self.overruns,
             worst_lateness_us: self.link.shared.worst_lateness_us(),
+            worst_compute_us: self.link.shared.worst_compute_us(),
         };
         let s = &self.sample;
         *self.link.frames.input_buffer_mut() = SensorFrame {

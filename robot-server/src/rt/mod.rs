@@ -37,11 +37,13 @@ where
     let (grant_tx, grant_rx) = std::sync::mpsc::sync_channel(1);
     let rt = rt.clone();
     let handle = std::thread::Builder::new().name("rt-loop".into()).spawn(move || {
-        let grant = sched::setup_current_thread(&rt);
+        let (grant, latency) = sched::setup_current_thread(&rt);
         rt_loop.shared().set_rt_status(grant.status);
         // The receiver waits for this before returning; if it is gone, nobody needs the grant.
         let _ = grant_tx.send(grant);
-        rt_loop.run()
+        let backend = rt_loop.run();
+        drop(latency);
+        backend
     })?;
     let grant = grant_rx
         .recv()

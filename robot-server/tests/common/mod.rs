@@ -19,6 +19,7 @@ pub fn test_config() -> Config {
     c.rt.priority = 0;
     c.rt.relay_priority = 0;
     c.rt.lock_memory = false;
+    c.rt.cpu_dma_latency_us = None;
     c.rt.calibration_ms = 50;
     c.mock.servo_time_constant_ms = 0.0;
     c

@@ -1,8 +1,13 @@
 //! `sim-bench`: how fast the HOAP-2 model steps while playing the vendor walk.
 //!
+//! Each step is timed as the server and the trainings run it: new targets every 8 ms, one
+//! physics step, and a full sensor read (`Sim::sense`: joints, IMU with its noise, foot
+//! forces, truth) after every step.
+//!
 //! Prints, as its last line, one JSON object: `steps_per_s` (full model, 1 ms, one thread),
 //! `realtime_factor`, `reset_us` (one episode reset), `steps_per_s_all_cores` (one episode per
-//! core), and `variants`: the same measurement for the speed levers (reduced model, larger steps).
+//! core, timed from when every core's model is built and settled), and `variants`: the same
+//! measurement for the speed levers (reduced model, larger steps).
 //!
 //!     cargo run --release -p sim-backend --bin sim-bench -- --seconds 10
 
@@ -11,6 +16,7 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use clap::Parser;
+use proto::backend::SensorSample;
 use proto::motion::Motion;
 use serde::Serialize;
 use sim_backend::config::ModelKind;
@@ -49,10 +55,12 @@ struct Report {
     variants: Vec<Variant>,
 }
 
-/// Plays the motion for `seconds` of simulated time; returns (steps, wall seconds).
+/// Plays the motion for `seconds` of simulated time, reading every sensor after every step;
+/// returns (steps, wall seconds).
 fn play(sim: &mut Sim, motion: &Motion, seconds: f64) -> (u64, f64) {
     let steps = (seconds / sim.step_s()).round() as u64;
     let per_command = ((0.008 / sim.step_s()).round() as u64).max(1);
+    let mut sample = SensorSample::default();
     let t0 = Instant::now();
     for k in 0..steps {
         if k % per_command == 0 {
@@ -60,10 +68,12 @@ fn play(sim: &mut Sim, motion: &Motion, seconds: f64) -> (u64, f64) {
             sim.set_targets(&motion.sample(t));
         }
         sim.step();
+        sim.sense(&mut sample);
         if sim.fall().is_some() {
             sim.reset();
         }
     }
+    std::hint::black_box(&sample);
     (steps, t0.elapsed().as_secs_f64())
 }
 
@@ -87,18 +97,27 @@ fn main() -> Result<()> {
     let reset_us = t0.elapsed().as_secs_f64() * 1e6 / f64::from(resets);
 
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let t0 = Instant::now();
-    let total: u64 = std::thread::scope(|s| {
+    // Every thread builds and settles its model, waits for the others, then plays: the clock
+    // starts at the barrier, so the figure is stepping only.
+    let barrier = std::sync::Barrier::new(cores + 1);
+    let (total, wall) = std::thread::scope(|s| {
         let handles: Vec<_> = (0..cores)
             .map(|i| {
-                let (cfg, motion, seconds) = (SimConfig { seed: i as u64, ..full.clone() }, &motion, a.seconds);
-                s.spawn(move || Sim::new(cfg).map(|mut sim| play(&mut sim, motion, seconds).0).unwrap_or(0))
+                let (cfg, motion, seconds, barrier) =
+                    (SimConfig { seed: i as u64, ..full.clone() }, &motion, a.seconds, &barrier);
+                s.spawn(move || {
+                    let sim = Sim::new(cfg);
+                    barrier.wait();
+                    sim.map(|mut sim| play(&mut sim, motion, seconds).0).unwrap_or(0)
+                })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or(0)).sum()
+        barrier.wait();
+        let t0 = Instant::now();
+        let total: u64 = handles.into_iter().map(|h| h.join().unwrap_or(0)).sum();
+        (total, t0.elapsed().as_secs_f64())
     });
-    // Includes each thread's model build and settling (about 1 s of simulated time).
-    let steps_per_s_all_cores = total as f64 / t0.elapsed().as_secs_f64();
+    let steps_per_s_all_cores = total as f64 / wall;
 
     let mut variants = Vec::new();
     if !a.quick {

@@ -33,11 +33,11 @@ struct Args {
     #[arg(long, default_value_t = 5.0)]
     push_n: f64,
     /// Model variant.
-    #[arg(long, value_parser = ["full", "reduced"], default_value = "full")]
-    model: String,
+    #[arg(long, value_enum, default_value = "full")]
+    model: ModelKind,
     /// Joint representation.
-    #[arg(long, value_parser = ["multibody", "impulse"], default_value = "multibody")]
-    joints: String,
+    #[arg(long, value_enum, default_value = "multibody")]
+    joints: JointModel,
     /// Physics step (ms).
     #[arg(long, default_value_t = 1.0)]
     step_ms: f64,
@@ -60,8 +60,8 @@ struct Run {
 #[derive(Serialize)]
 struct Summary {
     speed: f64,
-    model: String,
-    joints: String,
+    model: ModelKind,
+    joints: JointModel,
     step_ms: f64,
     iterations: usize,
     runs: usize,
@@ -70,6 +70,8 @@ struct Summary {
     median_duration_s: f64,
     min_duration_s: f64,
     mean_walked_m: f64,
+    /// Over the runs that completed the motion; none if none did.
+    mean_walked_m_completed: Option<f64>,
     motion_s: f64,
 }
 
@@ -83,8 +85,8 @@ fn main() -> Result<()> {
     }
     let motion = Motion::load(&a.motion)?;
     let cfg = SimConfig {
-        model: if a.model == "reduced" { ModelKind::Reduced } else { ModelKind::Full },
-        joints: if a.joints == "impulse" { JointModel::Impulse } else { JointModel::Multibody },
+        model: a.model,
+        joints: a.joints,
         step_ms: a.step_ms,
         solver_iterations: a.iterations,
         ..SimConfig::default()
@@ -126,6 +128,7 @@ fn main() -> Result<()> {
     let mut d: Vec<f64> = runs.iter().map(|r| r.result.duration_s).collect();
     d.sort_by(f64::total_cmp);
     let n = runs.len().max(1) as f64;
+    let completed: Vec<f64> = runs.iter().filter(|r| r.result.fell.is_none()).map(|r| r.result.walked_m).collect();
     let summary = Summary {
         speed: a.speed,
         model: a.model,
@@ -133,11 +136,13 @@ fn main() -> Result<()> {
         step_ms: a.step_ms,
         iterations: a.iterations,
         runs: runs.len(),
-        completed: runs.iter().filter(|r| r.result.fell.is_none()).count(),
+        completed: completed.len(),
         mean_duration_s: d.iter().sum::<f64>() / n,
         median_duration_s: d.get(d.len() / 2).copied().unwrap_or(0.0),
         min_duration_s: d.first().copied().unwrap_or(0.0),
         mean_walked_m: runs.iter().map(|r| r.result.walked_m).sum::<f64>() / n,
+        mean_walked_m_completed: (!completed.is_empty())
+            .then(|| completed.iter().sum::<f64>() / completed.len() as f64),
         motion_s: motion.duration_s() / a.speed,
     };
     println!("{}", serde_json::to_string(&summary)?);
