@@ -8,3 +8,7 @@ cargo fmt --all -- --check
 cargo build --workspace --all-targets --locked
 cargo clippy --workspace --all-targets --locked -- -D warnings
 cargo test --workspace --locked
+# The optional MuJoCo engine: fetch its library (PyPI wheel), then lint and test it too.
+eval "$(scripts/setup-mujoco.sh)"
+cargo clippy -p sim-backend -p robot-server -p controller --features mujoco --all-targets --locked -- -D warnings
+cargo test -p sim-backend --features mujoco --locked

@@ -1,6 +1,6 @@
 <!--
-  Fujitsu HOAP-2, as MJCF (MuJoCo XML). The one robot description of this project: sim-backend
-  loads it with rapier3d-mjcf, and MuJoCo loads it unchanged for the speed comparison.
+  Fujitsu HOAP-2, as MJCF (MuJoCo XML). The one robot description of this project: sim-backend's
+  rapier engine loads it with rapier3d-mjcf, its MuJoCo engine (feature `mujoco`) with MuJoCo.
 
   Every figure is from ../shared/docs/hoap2-model.md (read from the Webots HOAP-2 model):
   joint axes, anchors and limits (§1.2), masses, centres of mass and inertias (§2.1), box
@@ -14,8 +14,14 @@
     masses;
   - each foot carries its sole pad merged into one body (as Webots merges them), with the
     merged mass properties of §2.1; the pad box is the foot's contact collider.
-  The waist keeps the source's nearly degenerate inertia (principal moments 6.2e-7, 3.45e-4,
-  3.45e-4), to match Webots.
+  - the waist's inertia is the sheet's box estimate (0.04 × 0.134 × 0.08 m, 0.49768 kg:
+    Ixx 1.01e-3, Iyy 3.3e-4, Izz 8.1e-4) instead of Webots' nearly degenerate one (principal
+    moments 6.2e-7, 3.45e-4, 3.45e-4);
+  - every joint has armature 0.005 kg·m² and damping 0.05 N·m·s/rad: a geared servo's reflected
+    rotor inertia and friction, which the Webots model lacks. Measured in both engines
+    (scripts/sim/model_variants.py, docs/decisions.md §33): without them MuJoCo falls within
+    1.1 s at a 2 ms step and rapier within 5 s at 4 ms; with them both walk the vendor file at
+    1, 2 and 4 ms.
 
   Contact: robot geoms have contype 1, conaffinity 0 and the floor contype 0, conaffinity 1, so
   the robot collides with the floor and never with itself (the Webots model's self-collision is
@@ -30,7 +36,8 @@
   <option timestep="0.001" gravity="0 0 -9.81" integrator="implicitfast"/>
 
   <default>
-    <joint type="hinge" damping="0" armature="0"/>
+    <!-- SUGGESTED: a geared servo's reflected rotor inertia and friction (see the header) -->
+    <joint type="hinge" damping="0.05" armature="0.005"/>
     <geom type="box" contype="1" conaffinity="0" friction="1 0.005 0.0001" rgba="0.75 0.75 0.8 1"/>
     <position kp="100" kv="2" forcerange="-9 9"/>
     <default class="sole">
@@ -55,8 +62,9 @@
       <!-- Waist: the legs hang from it; body_joint_1 bends the trunk forward over the legs. -->
       <body name="waist" pos="0 0 0">
         <joint name="body_joint_1" axis="0 -1 0" range="-0.017453 1.5708"/>
+        <!-- SUGGESTED: a box estimate of the inertia (hoap2-model.md §6.1) -->
         <inertial pos="-0.025737 0.000362732 0.00556017" mass="0.49768"
-                  fullinertia="0.000016 0.000345 0.000330 0.000005 0.000071 -0.000001"/>
+                  fullinertia="0.00101 0.00033 0.00081 0 0 0"/>
 
         <!-- Left leg: joint 1 (yaw) → 3 (pitch) → 2 (roll) → 4 (knee) → 5 (ankle pitch) → 6 (ankle roll). -->
         <body name="lleg_hip_yaw" pos="-0.034 0.039 -0.055">

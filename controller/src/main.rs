@@ -171,13 +171,12 @@ fn pcpg_learn(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message("learning");
-    let (gait, report, traces) =
-        learn(&teach, Some(&raw), &plan, |done, _| {
-            bar.set_position(done as u64);
-            if done > learn_s {
-                bar.set_message("running free");
-            }
-        })?;
+    let (gait, report, traces) = learn(&teach, Some(&raw), &plan, |done, _| {
+        bar.set_position(done as u64);
+        if done > learn_s {
+            bar.set_message("running free");
+        }
+    })?;
     bar.finish_and_clear();
     gait.save(&out)?;
     let stem = out.with_extension("");

@@ -89,7 +89,12 @@ fn examples() -> Vec<(&'static str, Example)> {
             Server(ServerMsg::Status(StatusReport {
                 state: ServerState::Faulted,
                 fault: Some(Fault::WatchdogTimeout),
-                rt: RtStatus { fifo_priority: Some(80), memory_locked: true, cpu: Some(1), cpu_dma_latency_us: Some(0) },
+                rt: RtStatus {
+                    fifo_priority: Some(80),
+                    memory_locked: true,
+                    cpu: Some(1),
+                    cpu_dma_latency_us: Some(0),
+                },
                 health: LoopHealth { cycles: 20_000, overruns: 2, worst_lateness_us: 412, worst_compute_us: 95 },
                 timing: LoopTiming {
                     lateness_p50_us: 14,

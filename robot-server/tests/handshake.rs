@@ -87,7 +87,7 @@ async fn another_protocol_version_is_told_the_servers() {
     let msg = <ServerMsg as proto::codec::WireMessage>::decode(&reply[LENGTH_PREFIX_LEN..]).expect("a rejection");
     assert!(matches!(
         msg,
-        ServerMsg::HelloReply(proto::msg::HelloReply::Rejected(r)) if r.reason == RejectReason::VersionMismatch && r.version == 1
+        ServerMsg::HelloReply(proto::msg::HelloReply::Rejected(r)) if r.reason == RejectReason::VersionMismatch && r.version == proto::PROTOCOL_VERSION
     ));
 }
 

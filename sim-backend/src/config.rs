@@ -56,7 +56,8 @@ pub struct ImuConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PerturbationConfig {
-    /// Ground tilt about the world x axis (rad); positive lowers the robot's right side.
+    /// Ground tilt about the world x axis (rad); positive lowers the robot's right side. The robot
+    /// is placed upright with level soles, so it stands on tilts up to about 0.05 rad.
     pub ground_roll_rad: f64,
     /// Ground tilt about the world y axis (rad); positive lowers the ground ahead.
     pub ground_pitch_rad: f64,
@@ -70,6 +71,11 @@ pub struct PerturbationConfig {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
+    /// The physics engine.
+    pub engine: crate::engine::EngineKind,
+    /// An MJCF description to load instead of the shipped `config/hoap2/hoap2.xml` (compiled
+    /// in). It must name the same bodies, joints, actuators and sole geoms.
+    pub model_file: Option<std::path::PathBuf>,
     /// Robot description variant.
     pub model: ModelKind,
     /// Joint representation.
@@ -95,6 +101,8 @@ pub struct SimConfig {
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
+            engine: crate::engine::EngineKind::Rapier,
+            model_file: None,
             model: ModelKind::Full,
             joints: JointModel::Multibody,
             step_ms: 1.0,
@@ -135,6 +143,18 @@ fn within(key: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), SimConfigEr
 impl SimConfig {
     /// Checks every value's range.
     pub fn validate(&self) -> Result<(), SimConfigError> {
+        if self.engine == crate::engine::EngineKind::Mujoco && self.model == ModelKind::Reduced {
+            return Err(SimConfigError {
+                key: "model",
+                message: "the reduced model is rapier's speed lever; MuJoCo runs the full model".into(),
+            });
+        }
+        if self.engine == crate::engine::EngineKind::Mujoco && self.joints == JointModel::Impulse {
+            return Err(SimConfigError {
+                key: "joints",
+                message: "impulse joints are rapier's; MuJoCo uses its own".into(),
+            });
+        }
         within("step_ms", self.step_ms, 0.1, 20.0)?;
         if !(1..=64).contains(&self.solver_iterations) {
             return Err(SimConfigError {

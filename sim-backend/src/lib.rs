@@ -12,10 +12,8 @@
 
 pub mod backend;
 pub mod config;
-pub mod model;
+pub mod engine;
 pub mod playback;
-pub mod pose;
-pub mod reduce;
 pub mod sim;
 
 pub use config::SimConfig;

@@ -1,28 +1,26 @@
-//! The simulated HOAP-2: servos, sensors, episodes.
+//! The simulated HOAP-2: servos, sensors, episodes, over either physics engine.
 //!
-//! [`Sim::new`] builds the robot, poses it in the start stance (the vendor walk's first pose by
-//! default), lets it settle on the ground and keeps that state as the snapshot that
-//! [`Sim::reset`] restores by copying the physics sets (nothing is rebuilt). Each
+//! [`Sim::new`] builds the robot in the configured [`crate::engine`], poses it in the start
+//! stance (the vendor walk's first pose by default), lets it settle on the ground and keeps that
+//! state as the snapshot that [`Sim::reset`] restores by copying it (nothing is rebuilt). Each
 //! [`Sim::step`] advances the physics by one step; the servos are PD motors with saturated torque
 //! whose set-points follow the commanded targets at no more than 5 rad/s. Sensors are read with
 //! [`Sim::sense`]; the true pose, for evaluation only, with [`Sim::truth`]; falls with
 //! [`Sim::fall`]. Everything random comes from one seeded generator: the same seed and the same
 //! commands give bit-identical runs.
 
+use nalgebra::Vector3;
 use proto::backend::SensorSample;
 use proto::msg::GroundTruth;
 use proto::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rapier3d::prelude::*;
 
 use crate::config::{SimConfig, SimConfigError};
-use crate::model::{self, JointHandle, ModelError, PhysicsState, RobotHandles};
+use crate::engine::rapier::{RapierEngine, model::ModelError};
+use crate::engine::{Engine, EngineKind};
 
 const GRAVITY_M_S2: f64 = 9.81;
-/// A collider this close to the ground (m) touches it; the solver's speculative contacts reach
-/// further than that.
-const TOUCH_DISTANCE_M: Real = 0.001;
 
 /// The vendor walk's first line: the crouched start pose (`config/hoap2/walk.csv`, line 1).
 pub const VENDOR_START_LINE: &str =
@@ -40,9 +38,24 @@ pub enum SimError {
     /// A setting is out of range.
     #[error(transparent)]
     Config(#[from] SimConfigError),
-    /// The model did not build.
+    /// The rapier model did not build.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The MuJoCo model did not build.
+    #[cfg(feature = "mujoco")]
+    #[error(transparent)]
+    Mujoco(#[from] crate::engine::mujoco::MujocoError),
+    /// The model file named in the configuration cannot be read.
+    #[error("cannot read the model file {path}")]
+    ModelFile {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The configuration asks for an engine this build does not have.
+    #[error("sim.engine = \"mujoco\" needs a build with the `mujoco` feature (see scripts/setup-mujoco.sh)")]
+    EngineMissing,
     /// The simulation thread of [`crate::backend::SimBackend`] could not be started.
     #[error("cannot start the simulation thread")]
     Thread(#[source] std::io::Error),
@@ -60,35 +73,41 @@ pub enum Fall {
 /// One running simulation of the HOAP-2.
 pub struct Sim {
     cfg: SimConfig,
-    state: PhysicsState,
-    start: PhysicsState,
-    pipeline: PhysicsPipeline,
-    params: IntegrationParameters,
-    robot: RobotHandles,
+    engine: Box<dyn Engine>,
     targets: JointAngles,
     setpoints: JointAngles,
     start_pose: JointAngles,
     time_s: f64,
-    imu_velocity: Vector,
-    imu_accel_world: Vector,
-    start_imu_velocity: Vector,
+    imu_velocity: Vector3<f64>,
+    imu_accel_world: Vector3<f64>,
+    start_imu_velocity: Vector3<f64>,
     push: Option<([f64; 3], f64)>,
     rng: ChaCha8Rng,
     start_position: [f64; 3],
 }
 
-fn to_f64(v: Vector) -> [f64; 3] {
-    [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
-}
-
-/// `angle` in (−π, π].
-fn wrap_angle(angle: f64) -> f64 {
-    let a = angle.rem_euclid(2.0 * std::f64::consts::PI);
-    if a > std::f64::consts::PI { a - 2.0 * std::f64::consts::PI } else { a }
-}
-
 fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     rng.sample(rand_distr::StandardNormal)
+}
+
+/// The engine `cfg` asks for, on the model file it names (the shipped one by default).
+fn build_engine(cfg: &SimConfig) -> Result<Box<dyn Engine>, SimError> {
+    let owned;
+    let mjcf = match &cfg.model_file {
+        None => crate::engine::HOAP2_MJCF,
+        Some(path) => {
+            owned = std::fs::read_to_string(path)
+                .map_err(|source| SimError::ModelFile { path: path.display().to_string(), source })?;
+            owned.as_str()
+        }
+    };
+    match cfg.engine {
+        EngineKind::Rapier => Ok(Box::new(RapierEngine::new(mjcf, cfg)?)),
+        #[cfg(feature = "mujoco")]
+        EngineKind::Mujoco => Ok(Box::new(crate::engine::mujoco::MujocoEngine::new(mjcf, cfg)?)),
+        #[cfg(not(feature = "mujoco"))]
+        EngineKind::Mujoco => Err(SimError::EngineMissing),
+    }
 }
 
 impl Sim {
@@ -100,45 +119,36 @@ impl Sim {
     /// Builds the robot standing in `pose` (clamped into the joint limits), settled on the ground.
     pub fn with_start_pose(cfg: SimConfig, pose: &JointAngles) -> Result<Sim, SimError> {
         cfg.validate()?;
-        let (state, robot) = model::build(cfg.model, cfg.joints, &cfg.perturbation)?;
-        let mut params = IntegrationParameters { dt: cfg.step_s() as Real, ..IntegrationParameters::default() };
-        params.num_solver_iterations = cfg.solver_iterations;
-        // Friction also in the stabilisation pass: without it the standing robot creeps in yaw
-        // (−0.02 rad in 5 s) and the 100% walk curves 0.78 m to the right (docs/decisions.md).
-        params.friction_in_bias_pass = true;
+        let mut engine = build_engine(&cfg)?;
         let mut pose = pose.clamped_to_limits();
         for j in Joint::ALL {
-            if robot.joints[j].is_none() {
-                pose[j] = robot.welded_at[j];
+            if let Some(angle) = engine.welded_at(j) {
+                pose[j] = angle;
             }
         }
+        engine.place(&pose);
         let mut sim = Sim {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             cfg,
-            start: PhysicsState::default(),
-            state,
-            pipeline: PhysicsPipeline::new(),
-            params,
-            robot,
+            engine,
             targets: pose,
             setpoints: pose,
             start_pose: pose,
             time_s: 0.0,
-            imu_velocity: Vector::ZERO,
-            imu_accel_world: Vector::ZERO,
-            start_imu_velocity: Vector::ZERO,
+            imu_velocity: Vector3::zeros(),
+            imu_accel_world: Vector3::zeros(),
+            start_imu_velocity: Vector3::zeros(),
             push: None,
             start_position: [0.0; 3],
         };
-        sim.configure_servos();
-        sim.place(&pose);
         let settle_steps = (sim.cfg.settle_s / sim.cfg.step_s()).round() as usize;
         for _ in 0..settle_steps {
             sim.step();
         }
-        sim.start = sim.state.clone();
+        sim.engine.save_start();
         sim.start_imu_velocity = sim.imu_velocity;
-        sim.start_position = to_f64(sim.state.bodies[sim.robot.torso].translation());
+        let p = sim.engine.torso().position_m;
+        sim.start_position = [p.x, p.y, p.z];
         sim.time_s = 0.0;
         Ok(sim)
     }
@@ -148,14 +158,24 @@ impl Sim {
         &self.cfg
     }
 
-    /// Handles into the physics sets.
-    pub fn robot(&self) -> &RobotHandles {
-        &self.robot
+    /// The engine.
+    pub fn engine(&self) -> &dyn Engine {
+        self.engine.as_ref()
     }
 
-    /// The physics state (read only).
-    pub fn state(&self) -> &PhysicsState {
-        &self.state
+    /// The rapier engine, when that is the one running (for its model's details).
+    pub fn rapier(&self) -> Option<&RapierEngine> {
+        self.engine.as_any().downcast_ref::<RapierEngine>()
+    }
+
+    /// Every robot body's name and pose now.
+    pub fn body_poses(&mut self) -> Vec<crate::engine::BodyPose> {
+        self.engine.body_poses()
+    }
+
+    /// Total mass of the robot (kg).
+    pub fn mass_kg(&self) -> f64 {
+        self.engine.mass_kg()
     }
 
     /// Simulated time since the last reset (s).
@@ -173,20 +193,16 @@ impl Sim {
         &self.start_pose
     }
 
-    /// Back to the settled start stance, by copying the snapshot's physics sets.
+    /// Back to the settled start stance, by copying the snapshot.
     pub fn reset(&mut self) {
-        self.state.clone_from(&self.start);
-        self.after_restore();
-    }
-
-    fn after_restore(&mut self) {
+        self.engine.restore_start();
         self.targets = self.start_pose;
         self.setpoints = self.start_pose;
+        self.engine.set_setpoints(&self.setpoints);
         self.imu_velocity = self.start_imu_velocity;
-        self.imu_accel_world = Vector::ZERO;
+        self.imu_accel_world = Vector3::zeros();
         self.push = None;
         self.time_s = 0.0;
-        self.configure_servos();
     }
 
     /// Restarts the random generator (IMU noise) from `seed`.
@@ -214,206 +230,85 @@ impl Sim {
         self.push = Some((force_n, duration_s));
     }
 
-    fn configure_servos(&mut self) {
-        let s = self.cfg.servo;
-        for j in Joint::ALL {
-            let target = self.setpoints[j] as Real;
-            match self.robot.joints[j] {
-                Some(JointHandle::Multibody(h)) => {
-                    if let Some((mb, link)) = self.state.multibody_joints.get_mut(h)
-                        && let Some(l) = mb.link_mut(link)
-                    {
-                        let d = &mut l.joint.data;
-                        d.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-                        d.set_motor(JointAxis::AngX, target, 0.0, s.kp_nm_per_rad as Real, s.kv_nm_s_per_rad as Real);
-                        d.set_motor_max_force(JointAxis::AngX, s.max_torque_nm as Real);
-                    }
-                }
-                Some(JointHandle::Impulse { joint, .. }) => {
-                    if let Some(ij) = self.state.impulse_joints.get_mut(joint, false) {
-                        let d = &mut ij.data;
-                        d.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-                        d.set_motor(JointAxis::AngX, target, 0.0, s.kp_nm_per_rad as Real, s.kv_nm_s_per_rad as Real);
-                        d.set_motor_max_force(JointAxis::AngX, s.max_torque_nm as Real);
-                    }
-                }
-                None => {}
-            }
-        }
-    }
-
-    fn update_setpoints(&mut self) {
-        let max_step = MAX_VELOCITY_RAD_S * self.cfg.step_s();
-        let s = self.cfg.servo;
-        for j in Joint::ALL {
-            let Some(handle) = self.robot.joints[j] else { continue };
-            let next = self.setpoints[j] + (self.targets[j] - self.setpoints[j]).clamp(-max_step, max_step);
-            if next == self.setpoints[j] && self.time_s > 0.0 {
-                continue;
-            }
-            self.setpoints[j] = next;
-            let (kp, kv) = (s.kp_nm_per_rad as Real, s.kv_nm_s_per_rad as Real);
-            match handle {
-                JointHandle::Multibody(h) => {
-                    if let Some((mb, link)) = self.state.multibody_joints.get_mut(h)
-                        && let Some(l) = mb.link_mut(link)
-                    {
-                        l.joint.data.set_motor(JointAxis::AngX, next as Real, 0.0, kp, kv);
-                    }
-                }
-                JointHandle::Impulse { joint, .. } => {
-                    if let Some(ij) = self.state.impulse_joints.get_mut(joint, true) {
-                        ij.data.set_motor(JointAxis::AngX, next as Real, 0.0, kp, kv);
-                    }
-                }
-            }
-        }
-    }
-
     /// Advances the physics by one step.
     pub fn step(&mut self) {
-        self.update_setpoints();
-        let torso = self.robot.torso;
-        if let Some((force, left_s)) = self.push {
-            let rb = &mut self.state.bodies[torso];
-            rb.reset_forces(false);
-            if left_s > 0.0 {
-                rb.add_force(Vector::new(force[0] as Real, force[1] as Real, force[2] as Real), true);
-                self.push = Some((force, left_s - self.cfg.step_s()));
-            } else {
-                self.push = None;
+        let max_step = MAX_VELOCITY_RAD_S * self.cfg.step_s();
+        for j in Joint::ALL {
+            if self.engine.welded_at(j).is_none() {
+                self.setpoints[j] += (self.targets[j] - self.setpoints[j]).clamp(-max_step, max_step);
             }
         }
-        let s = &mut self.state;
-        self.pipeline.step(
-            Vector::new(0.0, 0.0, -GRAVITY_M_S2 as Real),
-            &self.params,
-            &mut s.islands,
-            &mut s.broad_phase,
-            &mut s.narrow_phase,
-            &mut s.bodies,
-            &mut s.colliders,
-            &mut s.impulse_joints,
-            &mut s.multibody_joints,
-            &mut s.soft_bodies,
-            &mut s.ccd,
-            &(),
-            &(),
-        );
-        let rb = &self.state.bodies[torso];
-        let v = rb.velocity_at_point(rb.translation());
-        self.imu_accel_world = (v - self.imu_velocity) / self.params.dt;
+        self.engine.set_setpoints(&self.setpoints);
+        match self.push {
+            Some((force, left_s)) if left_s > 0.0 => {
+                self.engine.set_torso_force(Some(force));
+                self.push = Some((force, left_s - self.cfg.step_s()));
+            }
+            Some(_) => {
+                self.engine.set_torso_force(None);
+                self.push = None;
+            }
+            None => {}
+        }
+        self.engine.step();
+        let v = self.engine.torso().velocity_m_s;
+        self.imu_accel_world = (v - self.imu_velocity) / self.engine.step_s();
         self.imu_velocity = v;
         self.time_s += self.cfg.step_s();
     }
 
     /// A joint's angle and velocity.
     pub fn joint_state(&self, joint: Joint) -> (f64, f64) {
-        match self.robot.joints[joint] {
-            None => (self.robot.welded_at[joint], 0.0),
-            Some(JointHandle::Multibody(h)) => self
-                .state
-                .multibody_joints
-                .get(h)
-                .and_then(|(mb, link)| mb.link(link).map(|l| (mb, l)))
-                .map(|(mb, l)| (f64::from(l.joint().coords()[3]), f64::from(mb.joint_velocity(l)[0])))
-                .unwrap_or((0.0, 0.0)),
-            Some(JointHandle::Impulse { joint: h, parent, child }) => {
-                let Some(ij) = self.state.impulse_joints.get(h) else { return (0.0, 0.0) };
-                let (p, c) = (&self.state.bodies[parent], &self.state.bodies[child]);
-                let f1 = p.rotation() * ij.data.local_frame1.rotation;
-                let f2 = c.rotation() * ij.data.local_frame2.rotation;
-                let rel = f1.inverse() * f2;
-                let angle = 2.0 * f64::from(rel.x).atan2(f64::from(rel.w));
-                let axis = f1 * Vector::X;
-                let rate = (c.angvel() - p.angvel()).dot(axis);
-                (wrap_angle(angle), f64::from(rate))
-            }
-        }
+        self.engine.joint_state(joint)
     }
 
-    /// The normal force under each foot (N): the contact impulses of the last step over its length.
+    /// The normal force under each foot (N) over the last step.
     pub fn foot_forces_n(&self) -> [f64; 2] {
-        self.robot.feet.map(|foot| {
-            self.state.bodies[foot]
-                .colliders()
-                .iter()
-                .filter_map(|c| self.state.narrow_phase.contact_pair(*c, self.robot.ground))
-                .map(|pair| f64::from(pair.total_impulse_magnitude()))
-                .sum::<f64>()
-                / self.cfg.step_s()
-        })
+        self.engine.foot_forces_n()
     }
 
     /// Reads every sensor, with the configured IMU bias and noise.
     pub fn sense(&mut self, out: &mut SensorSample) {
         for j in Joint::ALL {
-            let (a, v) = self.joint_state(j);
+            let (a, v) = self.engine.joint_state(j);
             out.joint_angle_rad[j] = a;
             out.joint_velocity_rad_s[j] = v;
         }
-        let rb = &self.state.bodies[self.robot.torso];
-        let inv = rb.rotation().inverse();
-        let gyro = to_f64(inv * rb.angvel());
-        let specific = self.imu_accel_world - Vector::new(0.0, 0.0, -GRAVITY_M_S2 as Real);
-        let accel = to_f64(inv * specific);
+        let torso = self.engine.torso();
+        let inv = torso.rotation.inverse();
+        let gyro = inv * torso.angular_velocity_rad_s;
+        let specific = self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2);
+        let accel = inv * specific;
         let imu = self.cfg.imu;
         for k in 0..3 {
             out.gyro_rad_s[k] = gyro[k] + imu.gyro_bias_rad_s[k] + imu.gyro_noise_rad_s * gaussian(&mut self.rng);
             out.accel_m_s2[k] = accel[k] + imu.accel_noise_m_s2 * gaussian(&mut self.rng);
         }
-        out.foot_force_n = self.foot_forces_n();
+        out.foot_force_n = self.engine.foot_forces_n();
         out.truth = Some(self.truth());
     }
 
     /// The torso's true pose and velocity, relative to where the episode started.
     pub fn truth(&self) -> GroundTruth {
-        let rb = &self.state.bodies[self.robot.torso];
-        let p = to_f64(rb.translation());
-        let (roll, pitch, yaw) = rb.rotation().to_euler(rapier3d::glamx::EulerRot::ZYX);
+        let torso = self.engine.torso();
+        let p = torso.position_m;
+        let (roll, pitch, yaw) = torso.rotation.euler_angles();
         GroundTruth {
-            position_m: [p[0] - self.start_position[0], p[1] - self.start_position[1], p[2]],
-            roll_pitch_yaw_rad: [f64::from(yaw), f64::from(pitch), f64::from(roll)],
-            velocity_m_s: to_f64(rb.linvel()),
+            position_m: [p.x - self.start_position[0], p.y - self.start_position[1], p.z],
+            roll_pitch_yaw_rad: [roll, pitch, yaw],
+            velocity_m_s: [torso.velocity_m_s.x, torso.velocity_m_s.y, torso.velocity_m_s.z],
             fallen: self.fall().is_some(),
         }
     }
 
     /// Whether the robot has fallen, and how.
     pub fn fall(&self) -> Option<Fall> {
-        let rb = &self.state.bodies[self.robot.torso];
-        let up = rb.rotation() * Vector::Z;
-        let tilt = f64::from(up.z).clamp(-1.0, 1.0).acos();
+        let up = self.engine.torso().rotation * Vector3::z();
+        let tilt = up.z.clamp(-1.0, 1.0).acos();
         if tilt > self.cfg.fall_tilt_rad {
             return Some(Fall::Tilt(tilt));
         }
-        let touching = self.robot.robot_colliders.iter().any(|(c, body)| {
-            !self.robot.feet.contains(body)
-                && self
-                    .state
-                    .narrow_phase
-                    .contact_pair(*c, self.robot.ground)
-                    .and_then(|p| p.find_deepest_contact())
-                    .is_some_and(|(_, contact)| contact.dist <= TOUCH_DISTANCE_M)
-        });
-        touching.then_some(Fall::BodyContact)
-    }
-
-    /// Puts the robot in `pose`, upright, with its soles just above the ground.
-    fn place(&mut self, pose: &JointAngles) {
-        crate::pose::set_joint_positions(&mut self.state, &self.robot, pose);
-        let lowest = self
-            .robot
-            .soles
-            .iter()
-            .map(|c| {
-                let col = &self.state.colliders[*c];
-                let parent = col.parent().map(|p| *self.state.bodies[p].position()).unwrap_or_default();
-                let rel = col.position_wrt_parent().copied().unwrap_or_default();
-                col.shape().compute_aabb(&(parent * rel)).mins.z
-            })
-            .fold(Real::MAX, Real::min);
-        crate::pose::shift_robot(&mut self.state, &self.robot, Vector::new(0.0, 0.0, 0.0005 - lowest));
+        self.engine.body_touches_ground().then_some(Fall::BodyContact)
     }
 }
 

@@ -16,17 +16,21 @@ fn zero_pose(kind: ModelKind) -> Sim {
 fn total_mass_is_the_sheets() {
     let sim = zero_pose(ModelKind::Full);
     // §4: 7.160 kg (7.1598898), pads merged into the feet.
-    assert!((sim.robot().mass_kg - 7.159_889_8).abs() < 1e-4, "{}", sim.robot().mass_kg);
-    assert_eq!(sim.robot().bodies_by_name.len(), 26, "26 rigid bodies");
+    assert!(
+        (sim.rapier().expect("rapier").robot().mass_kg - 7.159_889_8).abs() < 1e-4,
+        "{}",
+        sim.rapier().expect("rapier").robot().mass_kg
+    );
+    assert_eq!(sim.rapier().expect("rapier").robot().bodies_by_name.len(), 26, "26 rigid bodies");
 }
 
 #[test]
 fn zero_pose_link_positions_match_the_sheet() {
     let sim = zero_pose(ModelKind::Full);
-    let torso = sim.state().bodies[sim.robot().torso].translation();
+    let torso = sim.rapier().expect("rapier").state().bodies[sim.rapier().expect("rapier").robot().torso].translation();
     let at = |name: &str| {
-        let h = sim.robot().body(name).unwrap_or_else(|| panic!("no body {name}"));
-        sim.state().bodies[h].translation() - torso
+        let h = sim.rapier().expect("rapier").robot().body(name).unwrap_or_else(|| panic!("no body {name}"));
+        sim.rapier().expect("rapier").state().bodies[h].translation() - torso
     };
     // §1.3, torso frame.
     let expected: [(&str, [Real; 3]); 10] = [
@@ -49,26 +53,35 @@ fn zero_pose_link_positions_match_the_sheet() {
 
 /// A collider's bounding box where its body is now (colliders follow their bodies at the next step).
 fn world_aabb(sim: &Sim, c: &Collider) -> parry3d::bounding_volume::Aabb {
-    let body = c.parent().map(|p| *sim.state().bodies[p].position()).unwrap_or_default();
+    let body = c.parent().map(|p| *sim.rapier().expect("rapier").state().bodies[p].position()).unwrap_or_default();
     c.shape().compute_aabb(&(body * c.position_wrt_parent().copied().unwrap_or_default()))
 }
 
 #[test]
 fn standing_height_is_the_sheets() {
     let sim = zero_pose(ModelKind::Full);
-    let st = sim.state();
-    let robot_colliders: Vec<(ColliderHandle, &Collider)> =
-        st.colliders.iter().filter(|(h, _)| sim.robot().robot_colliders.iter().any(|(c, _)| c == h)).collect();
+    let st = sim.rapier().expect("rapier").state();
+    let robot_colliders: Vec<(ColliderHandle, &Collider)> = st
+        .colliders
+        .iter()
+        .filter(|(h, _)| sim.rapier().expect("rapier").robot().robot_colliders.iter().any(|(c, _)| c == h))
+        .collect();
     let top = robot_colliders.iter().map(|(_, c)| world_aabb(&sim, c).maxs.z).fold(Real::MIN, Real::max);
-    let bottom =
-        sim.robot().soles.iter().map(|c| world_aabb(&sim, &st.colliders[*c]).mins.z).fold(Real::MAX, Real::min);
+    let bottom = sim
+        .rapier()
+        .expect("rapier")
+        .robot()
+        .soles
+        .iter()
+        .map(|c| world_aabb(&sim, &st.colliders[*c]).mins.z)
+        .fold(Real::MAX, Real::min);
     // §4: 0.4975 m from the pad bottoms to the top of the head sphere; the robot is placed
     // 0.5 mm above the ground.
     assert!(((top - bottom) - 0.4975).abs() < 1e-4, "height {}", top - bottom);
     assert!((bottom - 0.0005).abs() < 1e-5, "placed {bottom} m above the ground");
     // Only the sole pads are that low: the foot boxes end 6 mm higher.
     for (h, c) in robot_colliders {
-        if !sim.robot().soles.contains(&h) {
+        if !sim.rapier().expect("rapier").robot().soles.contains(&h) {
             let z = world_aabb(&sim, c).mins.z;
             assert!(z > bottom + 0.0059, "a collider reaches {z}");
         }
@@ -85,11 +98,11 @@ fn the_reduced_model_has_the_full_models_mass_and_centre_of_mass() {
         .expect("builds");
         sim.step(); // rapier computes world mass properties during a step
         let (mut m, mut c) = (0.0, Vector::ZERO);
-        for (_, rb) in sim.state().bodies.iter().filter(|(_, rb)| rb.is_dynamic()) {
+        for (_, rb) in sim.rapier().expect("rapier").state().bodies.iter().filter(|(_, rb)| rb.is_dynamic()) {
             m += rb.mass();
             c += rb.center_of_mass() * rb.mass();
         }
-        (m, c / m, sim.state().bodies.len())
+        (m, c / m, sim.rapier().expect("rapier").state().bodies.len())
     };
     let (m_full, c_full, n_full) = com(ModelKind::Full);
     let (m_red, c_red, n_red) = com(ModelKind::Reduced);

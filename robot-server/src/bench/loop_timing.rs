@@ -114,7 +114,8 @@ pub fn run(bench: LoopBench) -> Result<(LoopTimingReport, Vec<String>), LoopBenc
         BackendChoice::Sim => {
             let sim = sim_backend::Sim::new(base.sim.clone())?;
             // The physics thread below the loop, as the server runs it.
-            let backend_priority = if bench.priority > 0 { base.rt.backend_priority.min(bench.priority - 1) } else { 0 };
+            let backend_priority =
+                if bench.priority > 0 { base.rt.backend_priority.min(bench.priority - 1) } else { 0 };
             Box::new(sim_backend::backend::SimBackend::spawn(sim, backend_priority)?)
         }
     };
@@ -129,10 +130,8 @@ pub fn run(bench: LoopBench) -> Result<(LoopTimingReport, Vec<String>), LoopBenc
     let thread = rt::spawn(rt_loop, &rt_cfg).map_err(LoopBenchError::Thread)?;
     std::thread::sleep(Duration::from_secs_f64(bench.seconds));
     relay_link.shared.request_stop();
-    let _backend = thread
-        .handle
-        .join()
-        .map_err(|_| LoopBenchError::Thread(std::io::Error::other("the loop thread panicked")))?;
+    let _backend =
+        thread.handle.join().map_err(|_| LoopBenchError::Thread(std::io::Error::other("the loop thread panicked")))?;
     let lateness = relay_link.shared.lateness.snapshot();
     let compute = relay_link.shared.compute.snapshot();
     let RtStatus { fifo_priority, memory_locked, cpu, cpu_dma_latency_us } = thread.grant.status;

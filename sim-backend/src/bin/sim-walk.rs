@@ -14,6 +14,7 @@ use proto::motion::Motion;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 use sim_backend::config::{JointModel, ModelKind};
+use sim_backend::engine::EngineKind;
 use sim_backend::playback::{PlannedPush, WalkResult, play};
 use sim_backend::{Sim, SimConfig};
 
@@ -32,9 +33,15 @@ struct Args {
     /// Largest random push (N); 0 for none.
     #[arg(long, default_value_t = 5.0)]
     push_n: f64,
+    /// Physics engine (`mujoco` needs a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value = "rapier")]
+    engine: EngineKind,
     /// Model variant.
     #[arg(long, value_enum, default_value = "full")]
     model: ModelKind,
+    /// An MJCF file to load instead of the shipped model.
+    #[arg(long)]
+    model_file: Option<PathBuf>,
     /// Joint representation.
     #[arg(long, value_enum, default_value = "multibody")]
     joints: JointModel,
@@ -59,6 +66,7 @@ struct Run {
 
 #[derive(Serialize)]
 struct Summary {
+    engine: EngineKind,
     speed: f64,
     model: ModelKind,
     joints: JointModel,
@@ -85,6 +93,8 @@ fn main() -> Result<()> {
     }
     let motion = Motion::load(&a.motion)?;
     let cfg = SimConfig {
+        engine: a.engine,
+        model_file: a.model_file.clone(),
         model: a.model,
         joints: a.joints,
         step_ms: a.step_ms,
@@ -130,6 +140,7 @@ fn main() -> Result<()> {
     let n = runs.len().max(1) as f64;
     let completed: Vec<f64> = runs.iter().filter(|r| r.result.fell.is_none()).map(|r| r.result.walked_m).collect();
     let summary = Summary {
+        engine: a.engine,
         speed: a.speed,
         model: a.model,
         joints: a.joints,

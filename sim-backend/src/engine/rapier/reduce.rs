@@ -201,7 +201,7 @@ mod tests {
 
     #[test]
     fn merging_keeps_mass_and_centre_of_mass() {
-        let full = Model::from_str(include_str!("../../config/hoap2/hoap2.xml"), std::path::Path::new("."))
+        let full = Model::from_str(crate::engine::HOAP2_MJCF, std::path::Path::new("."))
             .expect("the shipped description parses");
         let mut reduced = full.clone();
         weld_walk_constant_joints(&mut reduced).expect("reduce");

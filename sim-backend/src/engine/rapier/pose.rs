@@ -4,7 +4,7 @@
 use proto::{Joint, JointAngles};
 use rapier3d::prelude::*;
 
-use crate::model::{JointHandle, PhysicsState, RobotHandles};
+use super::model::{JointHandle, PhysicsState, RobotHandles};
 
 /// Sets every joint to `pose` and moves the links accordingly (velocities are left at rest).
 pub fn set_joint_positions(state: &mut PhysicsState, robot: &RobotHandles, pose: &JointAngles) {

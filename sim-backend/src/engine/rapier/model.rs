@@ -1,7 +1,7 @@
 //! Builds the HOAP-2 in rapier from its MJCF description, with rapier's own MJCF loader.
 //!
 //! `config/hoap2/hoap2.xml` is compiled in; [`build`] parses it, optionally reduces it
-//! ([`crate::reduce`]), inserts it with multibody or impulse joints, adds the ground, and
+//! ([`super::reduce`]), inserts it with multibody or impulse joints, adds the ground, and
 //! returns typed handles: every [`Joint`] maps to its rapier joint (or to nothing, when welded),
 //! and the feet and soles are named. Collision groups make the robot collide with the ground only.
 
@@ -13,7 +13,6 @@ use rapier3d_mjcf::{MjcfLoaderOptions, MjcfMultibodyOptions, MjcfRobot};
 use crate::config::{JointModel, ModelKind, PerturbationConfig};
 
 /// The HOAP-2's MJCF description, as shipped in `config/hoap2/hoap2.xml`.
-pub const HOAP2_MJCF: &str = include_str!("../../config/hoap2/hoap2.xml");
 
 /// Half the side of the square ground slab (m): 40 m of floor in each direction.
 const GROUND_HALF_EXTENT_M: Real = 20.0;
@@ -35,7 +34,7 @@ pub enum ModelError {
     Missing(String),
     /// The reduced model could not be made.
     #[error("cannot make the reduced model")]
-    Reduce(#[from] crate::reduce::ReduceError),
+    Reduce(#[from] super::reduce::ReduceError),
 }
 
 /// A rapier joint standing for one HOAP-2 joint.
@@ -110,10 +109,10 @@ pub struct PhysicsState {
 }
 
 /// The parsed MJCF model for a variant.
-pub fn mjcf_model(kind: ModelKind) -> Result<Model, ModelError> {
-    let mut model = Model::from_str(HOAP2_MJCF, std::path::Path::new(".")).map_err(ModelError::Parse)?;
+pub fn mjcf_model(mjcf: &str, kind: ModelKind) -> Result<Model, ModelError> {
+    let mut model = Model::from_str(mjcf, std::path::Path::new(".")).map_err(ModelError::Parse)?;
     if kind == ModelKind::Reduced {
-        crate::reduce::weld_walk_constant_joints(&mut model)?;
+        super::reduce::weld_walk_constant_joints(&mut model)?;
     }
     Ok(model)
 }
@@ -124,12 +123,13 @@ fn name_of(joint: Joint) -> &'static str {
 
 /// Builds the robot and the ground into a fresh [`PhysicsState`].
 pub fn build(
+    mjcf: &str,
     kind: ModelKind,
     joints: JointModel,
     perturbation: &PerturbationConfig,
 ) -> Result<(PhysicsState, RobotHandles), ModelError> {
-    let model = mjcf_model(kind)?;
-    let welded_at = crate::reduce::welded_angles(kind);
+    let model = mjcf_model(mjcf, kind)?;
+    let welded_at = super::reduce::welded_angles(kind);
     let options = MjcfLoaderOptions {
         collider_blueprint: ColliderBuilder::default()
             .density(0.0)
