@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 use proto::motion::Motion;
 use tracing_subscriber::EnvFilter;
 
+mod cmd;
+
 #[derive(Parser)]
 #[command(name = "controller", version, about = "HOAP-2 gait controller")]
 struct Cli {
@@ -24,10 +26,36 @@ enum Command {
         #[command(subcommand)]
         command: RlCommand,
     },
+    /// Learnt lateral balance: train, evaluate and search balance policies.
+    Balance {
+        #[command(subcommand)]
+        command: cmd::balance::BalanceCommand,
+    },
     /// Programmable Central Pattern Generators.
     Pcpg {
         #[command(subcommand)]
         command: PcpgCommand,
+    },
+    /// Walk the PCPG gait with its balance policy on a robot-server, in real time.
+    Walk {
+        /// The gait file.
+        #[arg(long, default_value = cmd::balance::DEFAULT_GAIT)]
+        gait: PathBuf,
+        /// The balance policy file.
+        #[arg(long, default_value = cmd::balance::DEFAULT_POLICY)]
+        policy: PathBuf,
+        /// The robot-server's address.
+        #[arg(long, default_value = "127.0.0.1:7200")]
+        server: String,
+        /// Walking speed (a factor of the recorded speed; default: the policy's, 1.5).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Stop after this many seconds of walking (the thesis's episode cap is 160 s).
+        #[arg(long, default_value_t = 160.0)]
+        seconds: f64,
+        /// Shared token, if the server requires one (or set ROBOT_SERVER_TOKEN).
+        #[arg(long, env = "ROBOT_SERVER_TOKEN")]
+        token: Option<String>,
     },
     /// Play a vendor motion file on a robot-server, open loop.
     Play {
@@ -200,6 +228,59 @@ fn pcpg_learn(
     Ok(())
 }
 
+fn walk_cmd(
+    gait: PathBuf,
+    policy: PathBuf,
+    server: String,
+    speed: Option<f64>,
+    seconds: f64,
+    token: Option<String>,
+) -> Result<()> {
+    use controller::balance::policy::PolicyFile;
+    use controller::pcpg::gait::Gait;
+    use controller::walk::{WalkPlan, walk_remote};
+    if !(seconds > 0.0 && seconds <= 86_400.0) {
+        bail!("--seconds must be in (0, 86400], got {seconds}");
+    }
+    // Both files are checked before anything connects.
+    let policy = PolicyFile::load(&policy)?;
+    let gait = Gait::load(&gait, None).with_context(|| format!("loading the gait {}", gait.display()))?;
+    let speed = speed.unwrap_or(policy.task.speed);
+    if !(speed > 0.1 && speed <= 3.0) {
+        bail!("--speed must be in (0.1, 3], got {speed}");
+    }
+    let plan = WalkPlan { speed, seconds };
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start tokio")?;
+    let mut last_report = 0;
+    let report = rt
+        .block_on(walk_remote(
+            &server,
+            token,
+            gait,
+            &policy,
+            &plan,
+            async {
+                let _ = tokio::signal::ctrl_c().await;
+            },
+            |r| {
+                let second = r.walked_s as u64;
+                if second >= last_report + 5 {
+                    last_report = second;
+                    eprintln!(
+                        "walking: {:.0} s, {} agent steps, {} m, {} late commands",
+                        r.walked_s,
+                        r.agent_steps,
+                        r.walked_m.map_or("?".into(), |m| format!("{m:.2}")),
+                        r.late_commands
+                    );
+                }
+            },
+        ))
+        .with_context(|| format!("walking on {server}"))?;
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
+}
+
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")))
@@ -211,6 +292,10 @@ fn main() -> Result<()> {
         }
         Command::Pcpg { command: PcpgCommand::Learn { motion, speed, out, learn_s, free_s, variant, oscillators } } => {
             pcpg_learn(motion, speed, out, learn_s, free_s, variant, oscillators)
+        }
+        Command::Balance { command } => cmd::balance::run(command),
+        Command::Walk { gait, policy, server, speed, seconds, token } => {
+            walk_cmd(gait, policy, server, speed, seconds, token)
         }
         Command::Play { motion, speed, server, token, seconds } => {
             if !(speed > 0.1 && speed <= 4.0) {

@@ -7,7 +7,8 @@
 //!   framing (byte layout in `docs/protocol.md`); [`client`]: an async TCP client.
 //! - [`backend`]: the trait every robot backend implements, and the sensor sample it returns.
 //! - [`motion`]: the vendor motion file format (walking trajectories in servo pulses).
-//! - [`tilt`]: the trunk tilt estimator, shared by the server's loop and in-process training.
+//! - [`tilt`]: the trunk tilt estimator, and [`interp`]: the joint targets' interpolation between
+//!   commands, both shared by the server's loop and the controller's in-process simulation.
 //!
 //! It is not for: the real-time loop, networking policy (authority, watchdog) or physics; those
 //! live in `robot-server` and `sim-backend`.
@@ -15,6 +16,7 @@
 pub mod backend;
 pub mod client;
 pub mod codec;
+pub mod interp;
 pub mod joint;
 pub mod motion;
 pub mod msg;

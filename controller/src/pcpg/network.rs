@@ -328,6 +328,16 @@ impl Network {
         }
     }
 
+    /// The constant offset of PCPG `p`'s output (its teaching signal's mean).
+    pub fn pcpg_offset(&self, p: usize) -> f64 {
+        self.pcpgs[p].offset
+    }
+
+    /// Output of PCPG `p` without its offset feedback: offset + Σ oscillator outputs.
+    pub fn output_without_feedback(&self, p: usize) -> f64 {
+        Self::output_of(&self.params, &self.pcpgs[p], &self.state) - self.pcpgs[p].feedback.output_offset()
+    }
+
     /// Output of PCPG `p`: offset + Σ oscillator outputs + offset feedback.
     pub fn output(&self, p: usize) -> f64 {
         Self::output_of(&self.params, &self.pcpgs[p], &self.state)

@@ -85,6 +85,11 @@ impl FittedQ {
         self.actions
     }
 
+    /// Number of state values it reads.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
     /// Q(s, a) for every action, into `out` (length = actions), in one descent per tree.
     pub fn q_all(&self, s: &[f64], out: &mut [f64]) {
         let Some(m) = &self.model else {

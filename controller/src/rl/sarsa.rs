@@ -106,6 +106,11 @@ impl<F: Features> Sarsa<F> {
         self.episode
     }
 
+    /// Sets the episode count (parallel learners that share one schedule).
+    pub fn set_episode(&mut self, episode: usize) {
+        self.episode = episode;
+    }
+
     fn fill_q(&mut self, next: bool) {
         let n = self.features.len();
         let phi = if next { &self.phi_next } else { &self.phi };

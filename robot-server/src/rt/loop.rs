@@ -12,9 +12,9 @@ use proto::msg::{Fault, LoopHealth, SensorFrame, Tilt};
 use proto::tilt::{BiasCalibrator, TiltEstimator, TiltFilter};
 
 use crate::rt::clock::{Clock, Pacer};
-use crate::rt::interp::Interpolator;
 use crate::rt::link::{LoopEvent, LoopLink, LoopRequest};
 use crate::rt::supervisor::{Refusal, Supervisor};
+use proto::interp::Interpolator;
 
 /// What the loop needs from the configuration.
 #[derive(Clone, Copy, Debug)]

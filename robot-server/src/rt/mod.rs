@@ -5,7 +5,6 @@
 
 pub mod clock;
 pub mod histogram;
-pub mod interp;
 pub mod link;
 pub mod r#loop;
 pub mod sched;

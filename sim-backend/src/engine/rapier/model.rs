@@ -12,8 +12,6 @@ use rapier3d_mjcf::{MjcfLoaderOptions, MjcfMultibodyOptions, MjcfRobot};
 
 use crate::config::{JointModel, ModelKind, PerturbationConfig};
 
-/// The HOAP-2's MJCF description, as shipped in `config/hoap2/hoap2.xml`.
-
 /// Half the side of the square ground slab (m): 40 m of floor in each direction.
 const GROUND_HALF_EXTENT_M: Real = 20.0;
 /// Half the thickness of the ground slab (m).

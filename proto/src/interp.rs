@@ -2,9 +2,11 @@
 //! 5 rad/s speed limit and the joint limits.
 //!
 //! The thesis's kernel module did the same between the controller's commands (§4.1.1): the
-//! controller sends a pose every 8 ms and the robot gets a new position every 1 ms.
+//! controller sends a pose every 8 ms and the robot gets a new position every 1 ms. It lives in
+//! `proto` so that the robot-server's loop and the controller's in-process simulation move the
+//! joints between commands in exactly the same way.
 
-use proto::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
+use crate::joint::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
 
 /// The loop's current joint targets and where they are heading. Allocation-free.
 #[derive(Clone, Debug)]

@@ -1,0 +1,14 @@
+//! Learnt lateral balance (thesis §3.3, §4.2, §4.3): the walking controller and the balance task.
+//!
+//! - [`walker`]: the PCPG gait with its lateral feedback, sensor readings in, joint targets out,
+//!   whatever the plant;
+//! - [`env`]: the task on the in-process simulation, as an [`crate::rl::env::Environment`];
+//! - [`policy`]: what sets the feedback (none, linear, learnt agents) and its versioned file;
+//! - [`train`]: the learning runs of Table 4.1, parallel and seeded;
+//! - [`eval`]: greedy evaluation over seeded, pushed, noisy episodes.
+
+pub mod env;
+pub mod eval;
+pub mod policy;
+pub mod train;
+pub mod walker;

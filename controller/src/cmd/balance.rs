@@ -1,0 +1,394 @@
+//! `controller balance …`: train, evaluate, search and regress balance policies.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use controller::balance::env::{BalanceEnv, PushPlan, StateKind, TaskConfig};
+use controller::balance::eval::{self, EvalPlan, EvalReport};
+use controller::balance::policy::{BalancePolicy, LinearPolicy, PolicyFile};
+use controller::balance::train::{self, Algo, RunSpec};
+use controller::pcpg::gait::Gait;
+use controller::rl::curve;
+use serde::Serialize;
+use sim_backend::SimConfig;
+use sim_backend::engine::EngineKind;
+
+/// The shipped gait and policy.
+pub const DEFAULT_GAIT: &str = "config/hoap2/gait.json";
+/// The shipped balance policy.
+pub const DEFAULT_POLICY: &str = "config/hoap2/balance-policy.bin";
+
+/// Which task definition a run uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskChoice {
+    /// This project's task (`docs/decisions.md` §36–37).
+    Project,
+    /// The thesis's task read literally (radius feedback with the side factor, g = 1, full steps).
+    Thesis,
+}
+
+impl TaskChoice {
+    fn make(self) -> fn(StateKind) -> TaskConfig {
+        match self {
+            TaskChoice::Project => TaskConfig::project,
+            TaskChoice::Thesis => TaskConfig::thesis,
+        }
+    }
+}
+
+/// The balance subcommands.
+#[derive(Subcommand)]
+pub enum BalanceCommand {
+    /// Train one run of Table 4.1 and write its curve, plot and policy.
+    Train(TrainArgs),
+    /// Evaluate a policy greedily over seeded, pushed, noisy episodes.
+    Eval(EvalArgs),
+    /// Search a linear feedback (bias, tilt and tilt-rate gains) on a grid; write the best.
+    Search(SearchArgs),
+}
+
+/// `balance train`.
+#[derive(Args)]
+pub struct TrainArgs {
+    /// The run of Table 4.1: 1 SARSA 3 states, 2 SARSA 4 states, 3 FQI 4 states, 4 SARSA 3 states
+    /// at an 8 ms physics step.
+    #[arg(long)]
+    run: u32,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where the curve, its plot and the policy go.
+    #[arg(long, default_value = "runs/balance")]
+    out: PathBuf,
+    /// Training episodes (default: the run's).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Parallel SARSA learners (default: one per core); FQI collects on every core.
+    #[arg(long)]
+    actors: Option<usize>,
+    /// Physics engine.
+    #[arg(long, value_enum, default_value = "mujoco")]
+    engine: EngineKind,
+    /// The gait file.
+    #[arg(long, default_value = DEFAULT_GAIT)]
+    gait: PathBuf,
+    /// The task definition.
+    #[arg(long, value_enum, default_value = "project")]
+    task: TaskChoice,
+}
+
+/// `balance eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The policy file (default: the shipped one).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// No feedback at all (the open-loop baseline), on the policy file's task.
+    #[arg(long)]
+    no_feedback: bool,
+    /// The gait file.
+    #[arg(long, default_value = DEFAULT_GAIT)]
+    gait: PathBuf,
+    /// Episodes.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Walking speed (default: the task's).
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Physics step (ms).
+    #[arg(long, default_value_t = 1.0)]
+    physics_ms: f64,
+    /// Physics engine.
+    #[arg(long, value_enum, default_value = "rapier")]
+    engine: EngineKind,
+    /// Largest lateral push per episode (N); 0 for none.
+    #[arg(long, default_value_t = 5.0)]
+    push_n: f64,
+    /// Ground tilt sideways (degrees; positive lowers the right side).
+    #[arg(long, default_value_t = 0.0)]
+    ground_roll_deg: f64,
+    /// Mass added to the left hand (kg).
+    #[arg(long, default_value_t = 0.0)]
+    hand_mass_kg: f64,
+    /// Constant gyro bias on the roll axis (rad/s).
+    #[arg(long, default_value_t = 0.0)]
+    gyro_bias: f64,
+    /// Gyro noise per sample (rad/s).
+    #[arg(long, default_value_t = 0.005)]
+    gyro_noise: f64,
+    /// Start at this speed and switch to --speed after --switch-at-s seconds.
+    #[arg(long)]
+    start_speed: Option<f64>,
+    /// When to switch speed (s).
+    #[arg(long, default_value_t = 20.0)]
+    switch_at_s: f64,
+    /// Step cap per episode (default: the task's 2500).
+    #[arg(long)]
+    max_steps: Option<usize>,
+}
+
+/// `balance search`.
+#[derive(Args)]
+pub struct SearchArgs {
+    /// Where the best linear policy goes.
+    #[arg(long, default_value = "runs/balance/linear-search.policy")]
+    out: PathBuf,
+    /// The gait file.
+    #[arg(long, default_value = DEFAULT_GAIT)]
+    gait: PathBuf,
+    /// Physics engine.
+    #[arg(long, value_enum, default_value = "mujoco")]
+    engine: EngineKind,
+    /// Episodes per grid point.
+    #[arg(long, default_value_t = 4)]
+    episodes: usize,
+    /// Step cap per episode (470 = 30 s).
+    #[arg(long, default_value_t = 470)]
+    max_steps: usize,
+}
+
+fn load_gait(path: &Path) -> Result<Gait> {
+    Gait::load(path, None).with_context(|| format!("loading the gait {}", path.display()))
+}
+
+fn sim_config(engine: EngineKind, physics_ms: f64) -> SimConfig {
+    SimConfig { engine, step_ms: physics_ms, ..SimConfig::default() }
+}
+
+/// Runs a balance subcommand.
+pub fn run(command: BalanceCommand) -> Result<()> {
+    match command {
+        BalanceCommand::Train(a) => train_cmd(a),
+        BalanceCommand::Eval(a) => eval_cmd(a),
+        BalanceCommand::Search(a) => search_cmd(a),
+    }
+}
+
+#[derive(Serialize)]
+struct TrainSummary {
+    run: u32,
+    algo: Algo,
+    task: TaskChoice,
+    engine: EngineKind,
+    physics_ms: f64,
+    seed: u64,
+    episodes: usize,
+    best_window_mean_steps: f64,
+    episodes_to_250: Option<usize>,
+    minutes_to_1100: Option<f64>,
+    wall_s: f64,
+    policy: String,
+}
+
+fn progress_bar(total: usize, message: String) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64).with_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} episodes ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message(message);
+    bar
+}
+
+fn train_cmd(a: TrainArgs) -> Result<()> {
+    let Some(mut spec) = RunSpec::table(a.run, a.task.make()) else {
+        bail!("--run must be 1, 2, 3 or 4, got {}", a.run)
+    };
+    if let Some(e) = a.episodes {
+        if !(1..=1_000_000).contains(&e) {
+            bail!("--episodes must be 1..=1000000, got {e}");
+        }
+        spec.episodes = e;
+    }
+    let gait = load_gait(&a.gait)?;
+    let sim = sim_config(a.engine, spec.physics_ms);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let stem = a.out.join(format!("run{}-seed{}", a.run, a.seed));
+    let bar = progress_bar(spec.episodes, format!("run {} ({:?})", a.run, spec.algo));
+    let report = |p: train::Progress| {
+        bar.set_position(p.episodes as u64);
+        bar.set_message(format!("run {} mean {:.0} steps", a.run, p.window_mean_steps));
+    };
+    let actors = a.actors.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let trained = match spec.algo {
+        Algo::Sarsa => train::train_sarsa(&gait, &sim, &spec.task, spec.episodes, actors, a.seed, report)?,
+        Algo::Fqi => train::train_fqi(&gait, &sim, &spec.task, spec.episodes, 50, a.seed, report)?,
+    };
+    bar.finish_and_clear();
+    let (best, to_250, _) = train::window_stats(&trained.history, &trained.wall_s, 150, 250.0);
+    let (_, _, wall_1100) = train::window_stats(&trained.history, &trained.wall_s, 150, 1100.0);
+    let windows = curve::windows(&trained.history, 150);
+    #[derive(Serialize)]
+    struct Run<'a> {
+        run: u32,
+        algo: Algo,
+        engine: EngineKind,
+        seed: u64,
+        task: &'a TaskConfig,
+    }
+    let file = curve::CurveFile {
+        run: Run { run: a.run, algo: spec.algo, engine: a.engine, seed: a.seed, task: &spec.task },
+        episodes: &trained.history,
+        windows: &windows,
+    };
+    let curve_json = stem.with_extension("curve.json");
+    std::fs::write(&curve_json, serde_json::to_string(&file)?)
+        .with_context(|| format!("writing {}", curve_json.display()))?;
+    let title = format!(
+        "Run {} ({:?}, {:?}), seed {}: steps per episode, 150-episode windows",
+        a.run, spec.algo, a.engine, a.seed
+    );
+    let curve_svg = stem.with_extension("curve.svg");
+    std::fs::write(&curve_svg, curve::chart(&title, &windows).to_svg(900.0, 450.0))
+        .with_context(|| format!("writing {}", curve_svg.display()))?;
+    let policy_path = stem.with_extension("policy");
+    let made_by = format!(
+        "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}",
+        a.run, a.seed, spec.episodes, a.engine, a.task
+    )
+    .to_lowercase();
+    PolicyFile { task: spec.task.clone(), policy: trained.policy, made_by }.save(&policy_path)?;
+    eprintln!("wrote {}, {} and {}", curve_json.display(), curve_svg.display(), policy_path.display());
+    let summary = TrainSummary {
+        run: a.run,
+        algo: spec.algo,
+        task: a.task,
+        engine: a.engine,
+        physics_ms: spec.physics_ms,
+        seed: a.seed,
+        episodes: trained.history.len(),
+        best_window_mean_steps: best,
+        episodes_to_250: to_250,
+        minutes_to_1100: wall_1100.map(|s| s / 60.0),
+        wall_s: trained.wall_s.last().copied().unwrap_or(0.0),
+        policy: policy_path.display().to_string(),
+    };
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct EvalSummary<'a> {
+    policy: String,
+    engine: EngineKind,
+    physics_ms: f64,
+    speed: f64,
+    #[serde(flatten)]
+    report: &'a EvalReport,
+}
+
+fn eval_cmd(a: EvalArgs) -> Result<()> {
+    if !(1..=100_000).contains(&a.episodes) {
+        bail!("--episodes must be 1..=100000, got {}", a.episodes);
+    }
+    if !(a.physics_ms > 0.0 && a.physics_ms <= 8.0) {
+        bail!("--physics-ms must be in (0, 8], got {}", a.physics_ms);
+    }
+    for (name, v) in [("--speed", a.speed), ("--start-speed", a.start_speed)] {
+        if let Some(s) = v
+            && !(s > 0.1 && s <= 3.0)
+        {
+            bail!("{name} must be in (0.1, 3], got {s}");
+        }
+    }
+    if !(0.0..=100.0).contains(&a.push_n) {
+        bail!("--push-n must be in [0, 100] N, got {}", a.push_n);
+    }
+    let path = a.policy.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_POLICY));
+    let file = PolicyFile::load(&path)?;
+    let gait = load_gait(&a.gait)?;
+    let mut task = file.task.clone();
+    let policy = if a.no_feedback { BalancePolicy::None } else { file.policy.clone() };
+    if let Some(m) = a.max_steps {
+        task.max_steps = m;
+    }
+    let final_speed = a.speed.unwrap_or(task.speed);
+    if let Some(s) = a.start_speed {
+        task.speed = s;
+    } else {
+        task.speed = final_speed;
+    }
+    let mut sim = sim_config(a.engine, a.physics_ms);
+    sim.perturbation.ground_roll_rad = a.ground_roll_deg.to_radians();
+    sim.perturbation.left_hand_mass_kg = a.hand_mass_kg;
+    sim.imu.gyro_bias_rad_s = [a.gyro_bias, 0.0, 0.0];
+    sim.validate()?;
+    let mut plan = EvalPlan::standard(a.episodes, a.seed);
+    plan.gyro_noise_rad_s = a.gyro_noise;
+    plan.push = (a.push_n > 0.0).then_some(PushPlan { max_force_n: a.push_n, duration_s: 0.1, window_s: (5.0, 20.0) });
+    plan.speed_change = a.start_speed.map(|_| (final_speed, a.switch_at_s));
+    let (report, _) = eval::evaluate(&gait, &sim, &task, &policy, &plan)?;
+    let summary = EvalSummary {
+        policy: if a.no_feedback { "none".into() } else { path.display().to_string() },
+        engine: a.engine,
+        physics_ms: a.physics_ms,
+        speed: final_speed,
+        report: &report,
+    };
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
+fn search_cmd(a: SearchArgs) -> Result<()> {
+    use rayon::prelude::*;
+    let gait = load_gait(&a.gait)?;
+    let mut task = TaskConfig::project(StateKind::Three);
+    task.max_steps = a.max_steps;
+    let sim = sim_config(a.engine, 1.0);
+    let mut grid = Vec::new();
+    for bias in [-0.3, -0.15, 0.0, 0.15] {
+        for tilt in [-2.0, -1.0, 0.0, 1.0, 2.0, 3.0] {
+            for tilt_rate in [-0.15, 0.0, 0.15, 0.3] {
+                grid.push(LinearPolicy { bias, tilt, tilt_rate, phase: 0.0, lateral_velocity: 0.0 });
+            }
+        }
+    }
+    let bar = progress_bar(grid.len(), "linear search".into());
+    drop(BalanceEnv::new(gait.clone(), sim.clone(), task.clone())?);
+    let mut scored: Vec<(f64, LinearPolicy)> = grid
+        .par_iter()
+        .map(|l| {
+            let plan = EvalPlan { push: None, ..EvalPlan::standard(a.episodes, 1000) };
+            let mean = eval::evaluate(&gait, &sim, &task, &BalancePolicy::Linear(l.clone()), &plan)
+                .map(|(r, _)| r.mean_steps)
+                .unwrap_or(0.0);
+            bar.inc(1);
+            (mean, l.clone())
+        })
+        .collect();
+    bar.finish_and_clear();
+    scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let (best_steps, best) = scored[0].clone();
+    let fell_within_3s = scored.iter().filter(|(s, _)| *s * 0.064 < 3.0).count();
+    if let Some(dir) = a.out.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    task.max_steps = 2500;
+    let made_by = format!("controller balance search --engine {:?} --episodes {}", a.engine, a.episodes).to_lowercase();
+    PolicyFile { task, policy: BalancePolicy::Linear(best.clone()), made_by }.save(&a.out)?;
+    #[derive(Serialize)]
+    struct SearchSummary {
+        grid_points: usize,
+        best: LinearPolicy,
+        best_mean_steps: f64,
+        points_falling_within_3_s: usize,
+        top: Vec<(f64, LinearPolicy)>,
+        policy: String,
+    }
+    println!(
+        "{}",
+        serde_json::to_string(&SearchSummary {
+            grid_points: scored.len(),
+            best,
+            best_mean_steps: best_steps,
+            points_falling_within_3_s: fell_within_3s,
+            top: scored.into_iter().take(8).collect(),
+            policy: a.out.display().to_string(),
+        })?
+    );
+    Ok(())
+}

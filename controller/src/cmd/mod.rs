@@ -1,0 +1,3 @@
+//! The subcommands of the `controller` binary that need more than a few lines.
+
+pub mod balance;

@@ -1,0 +1,224 @@
+//! `controller walk`: the balanced walk over TCP, in real time: the same [`Walker`] and policy
+//! the in-process training drives, now against a robot-server.
+//!
+//! Every 8 ms (the controller's own absolute-deadline timer, `docs/decisions.md` §38) the
+//! walker steps its network and the targets go out with an 8 ms horizon, which the server
+//! interpolates at 1 ms. Every agent step (64 ms) the policy reads the newest sensor frame: the
+//! lateral tilt is the server's own gyro integration, taken relative to its value when the gait
+//! starts; the lateral velocity, for policies that use it, is the simulator's ground truth in the
+//! frame (none on a real robot). Before the gait starts, the walker brings the robot from
+//! wherever it stands to the gait's start stance in 2 s and holds it 1 s, as the in-process
+//! episodes start from that stance settled.
+
+use std::time::Duration;
+
+use proto::client::{Client, ClientError};
+use proto::msg::{ClientMsg, JointCommand, SensorFrame, ServerMsg, ServerState};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use tokio::time::Instant;
+
+use crate::balance::policy::{Actor, PolicyFile};
+use crate::balance::walker::{Sensed, TICK_S, Walker};
+use crate::pcpg::gait::Gait;
+use crate::remote::{self, RemoteError};
+
+/// Time to move from the robot's pose to the start stance (s).
+const APPROACH_S: f64 = 2.0;
+/// Time the start stance is held before the gait starts (s).
+const HOLD_S: f64 = 1.0;
+/// A command sent this much after its deadline is late (half a period).
+const LATE_US: f64 = 4000.0;
+
+/// What to walk.
+#[derive(Clone, Debug)]
+pub struct WalkPlan {
+    /// Walking speed (a factor of the recorded speed).
+    pub speed: f64,
+    /// Stop after this long walking (s).
+    pub seconds: f64,
+}
+
+/// What a walk did: the last stdout line of `controller walk`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct WalkReport {
+    /// Time walked, from the gait's start to the end or a fall (s).
+    pub walked_s: f64,
+    /// Agent steps taken (64 ms each).
+    pub agent_steps: u64,
+    /// Forward travel (m), when the server sends ground truth.
+    pub walked_m: Option<f64>,
+    /// Whether the robot fell.
+    pub fell: bool,
+    /// Why the walk stopped.
+    pub stopped: String,
+    /// Commands sent.
+    pub commands: u64,
+    /// Commands sent more than half a period after their deadline.
+    pub late_commands: u64,
+    /// The 8 ms cadence: lateness of each command against its deadline (µs).
+    pub cadence_p50_us: f64,
+    /// 99th percentile (µs).
+    pub cadence_p99_us: f64,
+    /// Worst (µs).
+    pub cadence_max_us: f64,
+    /// Periods the server's loop skipped during the walk.
+    pub server_overruns: u64,
+    /// The server's worst loop wake-up lateness (µs).
+    pub server_worst_lateness_us: u32,
+}
+
+/// Why a walk could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum WalkError {
+    /// Connecting, the handshake or arming failed.
+    #[error(transparent)]
+    Remote(#[from] RemoteError),
+    /// The connection broke mid-walk: the server is gone or restarted.
+    #[error("the robot-server connection broke mid-walk")]
+    Lost(#[source] ClientError),
+    /// The server latched a fault mid-walk.
+    #[error("the robot-server latched a fault mid-walk: {0}")]
+    Fault(String),
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// Walks `gait` with `policy` on the server at `server` until `plan.seconds`, a fall, a fault, or
+/// `stop` resolves (Ctrl-C); disarms before returning. `progress` sees every agent step.
+pub async fn walk_remote(
+    server: &str,
+    token: Option<String>,
+    gait: Gait,
+    policy: &PolicyFile,
+    plan: &WalkPlan,
+    stop: impl std::future::Future<Output = ()>,
+    mut progress: impl FnMut(&WalkReport),
+) -> Result<WalkReport, WalkError> {
+    let mut client = remote::connect(server, token).await?;
+    let start = remote::prepare(&mut client).await?;
+    let result = walk(&mut client, gait, policy, plan, start, stop, &mut progress).await;
+    // Leave the robot holding still whatever happened (the server may be gone already).
+    let _ = client.send(&ClientMsg::Disarm).await;
+    result
+}
+
+async fn walk(
+    client: &mut Client,
+    gait: Gait,
+    policy: &PolicyFile,
+    plan: &WalkPlan,
+    start: SensorFrame,
+    stop: impl std::future::Future<Output = ()>,
+    progress: &mut impl FnMut(&WalkReport),
+) -> Result<WalkReport, WalkError> {
+    let task = &policy.task;
+    let mut walker = Walker::new(gait, plan.speed, task.start_phase_rad, task.feedback);
+    let mut actor = Actor::new(policy.policy.clone(), task);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let stance = walker.start_pose();
+    let from = start.joint_angle_rad;
+    let mut report = WalkReport::default();
+    let overruns_at_start = start.health.overruns;
+    let mut newest = start;
+    let mut lateness = Vec::new();
+    let period = Duration::from_secs_f64(TICK_S);
+    let t0 = Instant::now();
+    let mut deadline = t0;
+    let mut k: u64 = 0;
+    let mut seq = 0;
+    let prelude_ticks = ((APPROACH_S + HOLD_S) / TICK_S).round() as u64;
+    let approach_ticks = (APPROACH_S / TICK_S).round() as u64;
+    let ticks_per_step = u64::from(task.feedback.ticks_per_step.max(1));
+    let mut roll_offset = 0.0;
+    tokio::pin!(stop);
+    loop {
+        tokio::select! {
+            biased;
+            () = &mut stop => {
+                report.stopped = "interrupted (Ctrl-C)".into();
+                break;
+            }
+            () = tokio::time::sleep_until(deadline) => {
+                let late_us = deadline.elapsed().as_secs_f64() * 1e6;
+                lateness.push(late_us);
+                if late_us > LATE_US {
+                    report.late_commands += 1;
+                }
+                let target_rad = if k < prelude_ticks {
+                    // Approach the start stance, then hold it.
+                    let w = (k as f64 / approach_ticks as f64).min(1.0);
+                    let mut t = from;
+                    for j in proto::Joint::ALL {
+                        t[j] = from[j] + w * (stance[j] - from[j]);
+                    }
+                    t
+                } else {
+                    let g = k - prelude_ticks;
+                    if g == 0 {
+                        roll_offset = newest.tilt.roll_rad;
+                    }
+                    if g.is_multiple_of(ticks_per_step) {
+                        let sensed = Sensed {
+                            roll_rad: newest.tilt.roll_rad - roll_offset,
+                            lateral_velocity_m_s: newest.truth.map_or(0.0, |t| t.velocity_m_s[1]),
+                        };
+                        let delta = actor.act(&walker, &sensed, &mut rng);
+                        walker.act(delta);
+                        report.agent_steps += 1;
+                        progress(&report);
+                    }
+                    report.walked_s = (g + 1) as f64 * TICK_S;
+                    walker.tick()
+                };
+                seq += 1;
+                let command = JointCommand { seq, horizon_us: 8000, target_rad: target_rad.clamped_to_limits() };
+                client.send(&ClientMsg::Command(command)).await.map_err(WalkError::Lost)?;
+                report.commands += 1;
+                k += 1;
+                deadline += period;
+                if Instant::now() > deadline + period {
+                    // Too far behind: skip the missed deadlines rather than burst.
+                    let behind = (Instant::now() - deadline).as_secs_f64() / TICK_S;
+                    deadline += period.mul_f64(behind.floor());
+                }
+                if report.walked_s >= plan.seconds {
+                    report.stopped = format!("walked {} s", plan.seconds);
+                    break;
+                }
+            }
+            msg = client.recv() => match msg.map_err(WalkError::Lost)? {
+                ServerMsg::Frame(f) => {
+                    report.server_overruns = f.health.overruns.saturating_sub(overruns_at_start);
+                    report.server_worst_lateness_us = f.health.worst_lateness_us;
+                    if let Some(truth) = f.truth {
+                        report.walked_m = Some(truth.position_m[0]);
+                        if truth.fallen && k >= prelude_ticks {
+                            report.fell = true;
+                            report.stopped = "the simulation's fall detector fired".into();
+                            break;
+                        }
+                    }
+                    if f.state == ServerState::Faulted {
+                        return Err(WalkError::Fault(format!("{:?}", f.fault)));
+                    }
+                    newest = f;
+                }
+                ServerMsg::Error(e) => return Err(WalkError::Remote(RemoteError::Refused(e.code, e.detail))),
+                _ => {}
+            }
+        }
+    }
+    lateness.sort_by(f64::total_cmp);
+    report.cadence_p50_us = quantile(&lateness, 0.5);
+    report.cadence_p99_us = quantile(&lateness, 0.99);
+    report.cadence_max_us = lateness.last().copied().unwrap_or(0.0);
+    Ok(report)
+}
