@@ -1,5 +1,6 @@
-//! `controller play` against the real `robot-server` binary with the simulated HOAP-2, over
-//! loopback, for three seconds of the vendor walk.
+//! `controller play` and `controller walk` against the real `robot-server` binary with the
+//! simulated HOAP-2, over loopback: three seconds of the vendor walk at 100%, and the balanced
+//! walk at 150% for 10 s where the open-loop playback falls within 3 s.
 
 use std::net::TcpListener;
 use std::path::PathBuf;
@@ -46,11 +47,12 @@ fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("a free port")
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn three_seconds_of_the_vendor_walk_over_tcp_on_the_simulated_robot() {
+/// Starts `robot-server` with the simulated robot on a free loopback port; returns it and the
+/// address once it listens.
+async fn start_server() -> (Server, String) {
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
-    let _server = Server(
+    let server = Server(
         Command::new(robot_server_binary())
             .args(["--backend", "sim", "--listen", &addr])
             .stdout(Stdio::null())
@@ -64,6 +66,34 @@ async fn three_seconds_of_the_vendor_walk_over_tcp_on_the_simulated_robot() {
         assert!(Instant::now() < deadline, "robot-server did not start listening");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
+    (server, addr)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_balanced_walk_stands_ten_seconds_at_150_percent_where_playback_falls_within_three() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (_server, addr) = start_server().await;
+    let gait = controller::pcpg::gait::Gait::load(&root.join("config/hoap2/gait.json"), None).expect("gait");
+    let policy =
+        controller::balance::policy::PolicyFile::load(&root.join("config/hoap2/balance-policy.bin")).expect("policy");
+    let plan = controller::walk::WalkPlan { speed: 1.5, seconds: 10.0 };
+    let report = controller::walk::walk_remote(&addr, None, gait, &policy, &plan, std::future::pending(), |_| {})
+        .await
+        .expect("the walk runs");
+    assert!(!report.fell && report.walked_s >= 10.0, "{report:?}");
+    assert!(report.walked_m.is_some_and(|m| m > 0.2), "{report:?}");
+    // On a loaded 2-core machine (tests run in parallel) a command may miss its 8 ms slot now and
+    // then; the server's watchdog (50 ms) never fires, or the walk would have failed.
+    assert!(report.late_commands * 100 <= report.commands, "{report:?}");
+    // The same server, the vendor file at 150%, open loop: down within 3 s.
+    let motion = Motion::load(&root.join("config/hoap2/walk.csv")).expect("walk");
+    let fall = controller::play::play_remote(&addr, None, &motion, 1.5, Some(5.0)).await.expect("playback runs");
+    assert!(fall.fell.is_some() && fall.duration_s < 3.0, "{fall:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_seconds_of_the_vendor_walk_over_tcp_on_the_simulated_robot() {
+    let (_server, addr) = start_server().await;
     let motion =
         Motion::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/walk.csv")).expect("walk");
     let report = controller::play::play_remote(&addr, None, &motion, 1.0, Some(3.0)).await.expect("playback runs");

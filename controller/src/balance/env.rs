@@ -101,9 +101,9 @@ impl TaskConfig {
     }
 
     /// This project's task (`docs/decisions.md` §36–37): the thesis's lateral radius feedback
-    /// read as an amplitude feedback with gain 5 on hip and ankle roll alike, the lateral sway
-    /// at 0.6 and the steps at 0.5 of the learnt gait at 150%, the gait grown from the mean
-    /// stance over 4 s, five actions.
+    /// read as an amplitude feedback with gain 5 on hip and ankle roll alike, the steps at half
+    /// the learnt gait's length at 150%, the gait grown from the mean stance over 4 s, five
+    /// actions.
     pub fn project(state: StateKind) -> TaskConfig {
         TaskConfig {
             speed: 1.5,
@@ -113,11 +113,11 @@ impl TaskConfig {
             feedback: FeedbackConfig {
                 pathway: Pathway::Amplitude,
                 gain: 5.0,
-                limit: 0.5,
+                limit: 0.8,
                 ticks_per_step: TICKS_PER_STEP,
                 start_ramp_s: 4.0,
                 step_scale: 0.5,
-                sway_scale: 0.6,
+                sway_scale: 1.0,
                 hip: 1.0,
                 ankle: 1.0,
             },
