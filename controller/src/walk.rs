@@ -103,6 +103,16 @@ pub async fn walk_remote(
     mut progress: impl FnMut(&WalkReport),
 ) -> Result<WalkReport, WalkError> {
     let mut client = remote::connect(server, token).await?;
+    // A latched fault is the operator's to clear: the walk does not arm over it.
+    loop {
+        match client.recv().await.map_err(|e| WalkError::Remote(e.into()))? {
+            ServerMsg::Frame(f) if f.state == ServerState::Faulted => {
+                return Err(WalkError::Fault(format!("{:?} (latched before the walk)", f.fault)));
+            }
+            ServerMsg::Frame(_) => break,
+            _ => {}
+        }
+    }
     let start = remote::prepare(&mut client).await?;
     let result = walk(&mut client, gait, policy, plan, start, stop, &mut progress).await;
     // Leave the robot holding still whatever happened (the server may be gone already).

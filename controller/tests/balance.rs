@@ -182,7 +182,7 @@ fn a_training_smoke_run_repeats_exactly_by_seed() {
     let steps = |t: &train::Trained| t.history.iter().map(|e| (e.steps, e.ret)).collect::<Vec<_>>();
     assert_eq!(steps(&a), steps(&b));
     assert_eq!(a.policy, b.policy);
-    let c = train::train_fqi(&gait(), &sim, &task, 4, 2, 7, |_| {}).expect("trains");
+    let c = train::train_fqi(&gait(), &sim, &task, 4, 2, 7, None, |_| {}).expect("trains");
     assert_eq!(c.history.len(), 4);
 }
 

@@ -196,15 +196,18 @@ pub fn fqi_params(state: StateKind) -> FqiParams {
         StateKind::Four => 4,
     };
     FqiParams {
-        trees: ExtraTreesParams { trees: 30, k: dims + 1, n_min: 4 },
-        iterations: 40,
+        trees: ExtraTreesParams { trees: 20, k: dims + 1, n_min: 4 },
+        iterations: 25,
         gamma: 0.99,
-        freeze_after: Some(8),
+        freeze_after: Some(5),
     }
 }
 
-/// Trains fitted Q-iteration: the first round's episodes at random, then rounds of
-/// `per_round` episodes under ε-greedy (ε 0.1) on the latest Q, a fit after each.
+/// Trains fitted Q-iteration: the first round's episodes at random (or, given a `prior`
+/// policy, under that policy with the nearest action of the set and 20% random actions, as the
+/// thesis loaded earlier runs' episodes), then rounds of `per_round` episodes under ε-greedy
+/// (ε 0.1) on the latest Q, a fit after each.
+#[allow(clippy::too_many_arguments)] // The run's settings, each used once.
 pub fn train_fqi(
     gait: &Gait,
     sim: &SimConfig,
@@ -212,6 +215,7 @@ pub fn train_fqi(
     episodes: usize,
     per_round: usize,
     seed: u64,
+    prior: Option<&BalancePolicy>,
     mut progress: impl FnMut(Progress),
 ) -> Result<Trained, sim_backend::SimError> {
     let threads = rayon::current_num_threads().max(1);
@@ -240,6 +244,9 @@ pub fn train_fqi(
                 let mut env = envs.lock().map(|mut e| e.pop()).ok().flatten();
                 let mut rng = episode_rng(seed, k as u64);
                 let out = match env.as_mut() {
+                    Some(env) if !fitted && prior.is_some() => {
+                        prior.map(|p| collect_with_prior(env, p, &mut rng)).unwrap_or_default()
+                    }
                     Some(env) => {
                         let mut policy = |o: &Obs, r: &mut ChaCha8Rng| {
                             if !fitted || r.random::<f64>() < 0.1 {
@@ -274,6 +281,31 @@ pub fn train_fqi(
         });
     }
     Ok(Trained { policy: BalancePolicy::Fqi(q), history, wall_s: wall })
+}
+
+/// One episode under `prior`, its feedback change rounded to the nearest action, with 20% random
+/// actions; its transitions.
+fn collect_with_prior(env: &mut BalanceEnv, prior: &BalancePolicy, rng: &mut ChaCha8Rng) -> Vec<Transition> {
+    use crate::rl::env::Environment;
+    let mut actor = super::policy::Actor::new(prior.clone(), env.config());
+    let actions = env.config().actions.clone();
+    let mut out = Vec::new();
+    let mut s = env.reset(rng);
+    loop {
+        let delta = actor.act(env.walker(), &env.sensed(), rng);
+        let a = if rng.random::<f64>() < 0.2 {
+            rng.random_range(0..actions.len())
+        } else {
+            (0..actions.len()).min_by(|&i, &j| (actions[i] - delta).abs().total_cmp(&(actions[j] - delta).abs())).unwrap_or(0)
+        };
+        let step = env.step(a);
+        let last = step.terminated || step.truncated;
+        out.push(Transition { s, a, r: step.reward, s2: step.obs, terminal: step.terminated, last });
+        if last {
+            return out;
+        }
+        s = step.obs;
+    }
 }
 
 /// Mean steps of the last `width` episodes.

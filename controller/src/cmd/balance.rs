@@ -92,6 +92,10 @@ pub struct TrainArgs {
     /// The task definition.
     #[arg(long, value_enum, default_value = "project")]
     task: TaskChoice,
+    /// FQI: collect the first round's episodes under this policy (with 20% random actions), as
+    /// the thesis loaded earlier runs' episodes.
+    #[arg(long)]
+    prior: Option<PathBuf>,
 }
 
 /// `balance eval`.
@@ -293,14 +297,22 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let stem = a.out.join(format!("run{}-seed{}", a.run, a.seed));
     let bar = progress_bar(spec.episodes, format!("run {} ({:?})", a.run, spec.algo));
+    let hidden = bar.is_hidden();
     let report = |p: train::Progress| {
         bar.set_position(p.episodes as u64);
         bar.set_message(format!("run {} mean {:.0} steps", a.run, p.window_mean_steps));
+        if hidden {
+            // Not a terminal (a log file): one line per round.
+            eprintln!("run {}: {} episodes, last-150 mean {:.0} steps, {:.0} s", a.run, p.episodes, p.window_mean_steps, p.wall_s);
+        }
     };
     let actors = a.actors.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let trained = match spec.algo {
         Algo::Sarsa => train::train_sarsa(&gait, &sim, &spec.task, spec.episodes, actors, a.seed, report)?,
-        Algo::Fqi => train::train_fqi(&gait, &sim, &spec.task, spec.episodes, 50, a.seed, report)?,
+        Algo::Fqi => {
+            let prior = a.prior.as_ref().map(|p| PolicyFile::load(p)).transpose()?;
+            train::train_fqi(&gait, &sim, &spec.task, spec.episodes, 100, a.seed, prior.as_ref().map(|p| &p.policy), report)?
+        }
     };
     bar.finish_and_clear();
     let (best, to_250, _) = train::window_stats(&trained.history, &trained.wall_s, 150, 250.0);
@@ -331,8 +343,13 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         .with_context(|| format!("writing {}", curve_svg.display()))?;
     let policy_path = stem.with_extension("policy");
     let made_by = format!(
-        "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}",
-        a.run, a.seed, spec.episodes, a.engine, a.task
+        "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}{}",
+        a.run,
+        a.seed,
+        spec.episodes,
+        a.engine,
+        a.task,
+        a.prior.as_ref().map(|p| format!(" --prior {}", p.display())).unwrap_or_default()
     )
     .to_lowercase();
     PolicyFile { task: spec.task.clone(), policy: trained.policy, made_by }.save(&policy_path)?;
