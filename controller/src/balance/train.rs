@@ -296,7 +296,9 @@ fn collect_with_prior(env: &mut BalanceEnv, prior: &BalancePolicy, rng: &mut Cha
         let a = if rng.random::<f64>() < 0.2 {
             rng.random_range(0..actions.len())
         } else {
-            (0..actions.len()).min_by(|&i, &j| (actions[i] - delta).abs().total_cmp(&(actions[j] - delta).abs())).unwrap_or(0)
+            (0..actions.len())
+                .min_by(|&i, &j| (actions[i] - delta).abs().total_cmp(&(actions[j] - delta).abs()))
+                .unwrap_or(0)
         };
         let step = env.step(a);
         let last = step.terminated || step.truncated;

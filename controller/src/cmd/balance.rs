@@ -303,7 +303,10 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         bar.set_message(format!("run {} mean {:.0} steps", a.run, p.window_mean_steps));
         if hidden {
             // Not a terminal (a log file): one line per round.
-            eprintln!("run {}: {} episodes, last-150 mean {:.0} steps, {:.0} s", a.run, p.episodes, p.window_mean_steps, p.wall_s);
+            eprintln!(
+                "run {}: {} episodes, last-150 mean {:.0} steps, {:.0} s",
+                a.run, p.episodes, p.window_mean_steps, p.wall_s
+            );
         }
     };
     let actors = a.actors.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -311,7 +314,16 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         Algo::Sarsa => train::train_sarsa(&gait, &sim, &spec.task, spec.episodes, actors, a.seed, report)?,
         Algo::Fqi => {
             let prior = a.prior.as_ref().map(|p| PolicyFile::load(p)).transpose()?;
-            train::train_fqi(&gait, &sim, &spec.task, spec.episodes, 100, a.seed, prior.as_ref().map(|p| &p.policy), report)?
+            train::train_fqi(
+                &gait,
+                &sim,
+                &spec.task,
+                spec.episodes,
+                100,
+                a.seed,
+                prior.as_ref().map(|p| &p.policy),
+                report,
+            )?
         }
     };
     bar.finish_and_clear();
@@ -469,7 +481,11 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     task.max_steps = 2500;
-    let made_by = format!("controller balance search --engine {:?} --episodes {}", a.engine, a.episodes).to_lowercase();
+    let made_by = format!(
+        "controller balance search --engine {:?} --episodes {} --max-steps {}",
+        a.engine, a.episodes, a.max_steps
+    )
+    .to_lowercase();
     PolicyFile { task, policy: BalancePolicy::Linear(best.clone()), made_by }.save(&a.out)?;
     #[derive(Serialize)]
     struct SearchSummary {
