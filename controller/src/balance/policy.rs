@@ -223,15 +223,10 @@ impl Actor {
                     + l.lateral_velocity * sensed.lateral_velocity_m_s;
                 f.clamp(-self.limit, self.limit) - walker.feedback()
             }
-            BalancePolicy::Sarsa(s) => {
-                s.features.compute(obs.as_slice(), &mut self.phi);
-                let n = s.features.len();
-                for (a, q) in self.q.iter_mut().enumerate() {
-                    *q = self.phi.dot(&s.weights, a * n);
-                }
-                self.actions[greedy(&self.q, rng)]
+            BalancePolicy::Sarsa(_) | BalancePolicy::Fqi(_) => {
+                let a = self.greedy_action(&obs, rng).unwrap_or(0);
+                self.actions.get(a).copied().unwrap_or(0.0)
             }
-            BalancePolicy::Fqi(q) => self.actions[q.greedy(obs.as_slice(), rng)],
         }
     }
 
@@ -247,7 +242,7 @@ impl Actor {
                 Some(greedy(&self.q, rng))
             }
             BalancePolicy::Fqi(q) => Some(q.greedy(obs.as_slice(), rng)),
-            _ => None,
+            BalancePolicy::None | BalancePolicy::Linear(_) => None,
         }
     }
 }
