@@ -1,9 +1,11 @@
-//! The simulated HOAP-2: a rapier3d model of the robot, for training and behind the server.
+//! The simulated HOAP-2, for training and behind the server, in either of two physics engines
+//! on the one model file `config/hoap2/hoap2.xml`.
 //!
-//! - [`model`] builds the robot from `config/hoap2/hoap2.xml` with rapier's MJCF loader;
-//!   [`reduce`] makes the reduced training model; [`pose`] places it.
-//! - [`sim::Sim`] is one simulation: servos, sensors, the episode API (reset to a snapshot, fall
-//!   detection, pushes, perturbations from [`config::SimConfig`]).
+//! - [`engine`]: what an engine does ([`engine::Engine`]); [`engine::rapier`] (the default: the
+//!   robot built with rapier's MJCF loader, optionally reduced, posed directly) and, with the
+//!   `mujoco` cargo feature, `engine::mujoco` (MuJoCo 3.17 through `mujoco-rs`).
+//! - [`sim::Sim`] is one simulation over an engine: servos, sensors, the episode API (reset to a
+//!   snapshot, fall detection, pushes, perturbations from [`config::SimConfig`]).
 //! - [`playback`] plays a vendor motion at a speed factor; [`backend::SimBackend`] runs a `Sim`
 //!   on its own thread behind [`proto::backend::Backend`] for the robot-server.
 //!
