@@ -14,6 +14,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Half-length of an error bar at each point (same length as `points`), if any.
     pub error_bars: Option<Vec<f64>>,
+    /// Dots instead of a line (a scatter plot; the points need no order).
+    pub scatter: bool,
 }
 
 /// A chart.
@@ -178,14 +180,19 @@ impl Chart {
                     );
                 }
             }
-            let path: Vec<String> = s
-                .points
-                .iter()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
-                .collect();
-            let _ =
-                write!(o, r#"<polyline fill="none" stroke="{color}" stroke-width="1.2" points="{}"/>"#, path.join(" "));
+            let finite = s.points.iter().filter(|(x, y)| x.is_finite() && y.is_finite());
+            if s.scatter {
+                for (x, y) in finite {
+                    let _ = write!(o, r#"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="{color}"/>"#, sx(*x), sy(*y));
+                }
+            } else {
+                let path: Vec<String> = finite.map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y))).collect();
+                let _ = write!(
+                    o,
+                    r#"<polyline fill="none" stroke="{color}" stroke-width="1.2" points="{}"/>"#,
+                    path.join(" ")
+                );
+            }
             let ly = top + 10.0 + 16.0 * k as f64;
             let lx = left + pw + 12.0;
             let _ = write!(
@@ -219,6 +226,7 @@ mod tests {
                 label: "s".into(),
                 points: vec![(0.0, 1.0), (1.0, 2.0)],
                 error_bars: Some(vec![0.1, 0.2]),
+                scatter: false,
             }],
             markers: vec![(0.5, "off".into())],
             ..Chart::default()

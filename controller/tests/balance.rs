@@ -147,8 +147,7 @@ fn policy_files_round_trip_and_refuse_other_versions_and_shapes() {
             bias: -0.5,
             tilt: 1.0,
             tilt_rate: 0.1,
-            phase: 0.0,
-            lateral_velocity: 0.0,
+            ..LinearPolicy::default()
         }),
         made_by: "test".into(),
     };
@@ -176,8 +175,8 @@ fn a_training_smoke_run_repeats_exactly_by_seed() {
     let mut task = TaskConfig::project(StateKind::Three);
     task.max_steps = 40;
     let sim = SimConfig::default();
-    let a = train::train_sarsa(&gait(), &sim, &task, 4, 2, 7, |_| {}).expect("trains");
-    let b = train::train_sarsa(&gait(), &sim, &task, 4, 2, 7, |_| {}).expect("trains");
+    let a = train::train_sarsa(&gait(), &sim, &task, train::sarsa_params(), 4, 2, 7, |_| {}).expect("trains");
+    let b = train::train_sarsa(&gait(), &sim, &task, train::sarsa_params(), 4, 2, 7, |_| {}).expect("trains");
     assert_eq!(a.history.len(), 4);
     let steps = |t: &train::Trained| t.history.iter().map(|e| (e.steps, e.ret)).collect::<Vec<_>>();
     assert_eq!(steps(&a), steps(&b));

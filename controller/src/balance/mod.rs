@@ -5,8 +5,10 @@
 //! - [`env`]: the task on the in-process simulation, as an [`crate::rl::env::Environment`];
 //! - [`policy`]: what sets the feedback (none, linear, learnt agents) and its versioned file;
 //! - [`train`]: the learning runs of Table 4.1, parallel and seeded;
-//! - [`eval`]: greedy evaluation over seeded, pushed, noisy episodes.
+//! - [`eval`]: greedy evaluation over seeded, pushed, noisy episodes;
+//! - [`analysis`]: the thesis's Figs 4.8–4.11 and §4.3.1 regressions of a policy.
 
+pub mod analysis;
 pub mod env;
 pub mod eval;
 pub mod policy;

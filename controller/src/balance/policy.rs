@@ -28,9 +28,12 @@ const MAGIC: &[u8; 8] = b"HOAP2BAL";
 pub const VERSION: u32 = 1;
 
 /// A feedback linear in the sensed state: `F = bias + Σ coefficient · value`, absolute (the
-/// feedback is set to it at every agent step), within the task's limit.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// feedback is set to it at every agent step) or, if `relative`, the change of the feedback at
+/// every agent step (as the thesis's first regression), within the task's limit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LinearPolicy {
+    /// The value is the feedback's change, not the feedback.
+    pub relative: bool,
     /// Constant term.
     pub bias: f64,
     /// Per unit of lateral tilt (1/rad).
@@ -41,6 +44,8 @@ pub struct LinearPolicy {
     pub phase: f64,
     /// Per m/s of lateral velocity.
     pub lateral_velocity: f64,
+    /// Per unit of the previous feedback.
+    pub previous_feedback: f64,
 }
 
 /// A learnt linear SARSA agent's greedy policy.
@@ -220,8 +225,9 @@ impl Actor {
                     + l.tilt * sensed.roll_rad
                     + l.tilt_rate * rate
                     + l.phase * walker.phase()
-                    + l.lateral_velocity * sensed.lateral_velocity_m_s;
-                f.clamp(-self.limit, self.limit) - walker.feedback()
+                    + l.lateral_velocity * sensed.lateral_velocity_m_s
+                    + l.previous_feedback * walker.feedback();
+                if l.relative { f } else { f.clamp(-self.limit, self.limit) - walker.feedback() }
             }
             BalancePolicy::Sarsa(_) | BalancePolicy::Fqi(_) => {
                 let a = self.greedy_action(&obs, rng).unwrap_or(0);

@@ -92,7 +92,8 @@ pub fn rbf_features(task: &TaskConfig) -> AnyFeatures {
 /// The SARSA(λ) constants of the balance runs.
 pub fn sarsa_params() -> SarsaParams {
     SarsaParams {
-        alpha: 0.1,
+        // α 0.1 did not learn in 1000 episodes (greedy 75 steps); 0.3 reached 455 in 1500.
+        alpha: 0.3,
         lambda: 0.9,
         gamma: 0.99,
         traces: Traces::Replacing,
@@ -102,7 +103,7 @@ pub fn sarsa_params() -> SarsaParams {
 }
 
 /// Progress of a run, reported after every round.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Progress {
     /// Episodes done.
     pub episodes: usize,
@@ -110,6 +111,9 @@ pub struct Progress {
     pub window_mean_steps: f64,
     /// Wall time so far (s).
     pub wall_s: f64,
+    /// The greedy policy now, every 100 episodes (SARSA) or after every fit (FQI), for
+    /// checkpoints.
+    pub policy: Option<BalancePolicy>,
 }
 
 /// What a run learnt and how fast.
@@ -132,11 +136,13 @@ fn make_envs(
     (0..n).map(|_| BalanceEnv::new(gait.clone(), sim.clone(), task.clone())).collect()
 }
 
-/// Trains SARSA(λ) for `episodes` episodes with `actors` parallel learners.
+/// Trains SARSA(λ) with `params` for `episodes` episodes with `actors` parallel learners.
+#[allow(clippy::too_many_arguments)] // The run's settings, each used once.
 pub fn train_sarsa(
     gait: &Gait,
     sim: &SimConfig,
     task: &TaskConfig,
+    params: SarsaParams,
     episodes: usize,
     actors: usize,
     seed: u64,
@@ -145,7 +151,7 @@ pub fn train_sarsa(
     let actors = actors.max(1);
     let mut envs = make_envs(gait, sim, task, actors)?;
     let features = rbf_features(task);
-    let mut shared = Sarsa::new(features.clone(), task.actions.len(), sarsa_params());
+    let mut shared = Sarsa::new(features.clone(), task.actions.len(), params);
     let mut learners: Vec<_> = (0..actors).map(|_| shared.clone()).collect();
     let (mut history, mut wall) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
     let t0 = Instant::now();
@@ -178,11 +184,15 @@ pub fn train_sarsa(
             history.push(Episode { ret, steps });
             wall.push(t0.elapsed().as_secs_f64());
         }
+        let checkpoint = (done + n) / 100 != done / 100;
         done += n;
         progress(Progress {
             episodes: done,
             window_mean_steps: window_mean(&history, 150),
             wall_s: t0.elapsed().as_secs_f64(),
+            policy: checkpoint.then(|| {
+                BalancePolicy::Sarsa(SarsaPolicy { features: features.clone(), weights: shared.weights().to_vec() })
+            }),
         });
     }
     let policy = BalancePolicy::Sarsa(SarsaPolicy { features, weights: shared.weights().to_vec() });
@@ -197,8 +207,8 @@ pub fn fqi_params(state: StateKind) -> FqiParams {
     };
     FqiParams {
         trees: ExtraTreesParams { trees: 20, k: dims + 1, n_min: 4 },
-        iterations: 25,
-        gamma: 0.99,
+        iterations: 60,
+        gamma: 0.95,
         freeze_after: Some(5),
     }
 }
@@ -278,6 +288,7 @@ pub fn train_fqi(
             episodes: done,
             window_mean_steps: window_mean(&history, 150),
             wall_s: t0.elapsed().as_secs_f64(),
+            policy: Some(BalancePolicy::Fqi(q.clone())),
         });
     }
     Ok(Trained { policy: BalancePolicy::Fqi(q), history, wall_s: wall })

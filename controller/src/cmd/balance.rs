@@ -51,6 +51,32 @@ pub enum BalanceCommand {
     /// fall from 16 start phases, for the literal thesis task, with start ramps, and this
     /// project's task.
     Probe(ProbeArgs),
+    /// A policy analysed as the thesis does: one evaluation episode traced into Figs 4.8–4.11,
+    /// the two linear regressions of §4.3.1, and those linear policies evaluated.
+    Analyse(AnalyseArgs),
+}
+
+/// `balance analyse`.
+#[derive(Args)]
+pub struct AnalyseArgs {
+    /// The policy file (default: the shipped one).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// The gait file.
+    #[arg(long, default_value = DEFAULT_GAIT)]
+    gait: PathBuf,
+    /// Where the figures go.
+    #[arg(long, default_value = "runs/balance/analysis")]
+    out: PathBuf,
+    /// Physics engine.
+    #[arg(long, value_enum, default_value = "mujoco")]
+    engine: EngineKind,
+    /// Seed of the traced episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Episodes to evaluate each regression policy on.
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
 }
 
 /// `balance probe`.
@@ -186,7 +212,79 @@ pub fn run(command: BalanceCommand) -> Result<()> {
         BalanceCommand::Eval(a) => eval_cmd(a),
         BalanceCommand::Search(a) => search_cmd(a),
         BalanceCommand::Probe(a) => probe_cmd(a),
+        BalanceCommand::Analyse(a) => analyse_cmd(a),
     }
+}
+
+fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
+    use controller::balance::analysis;
+    use controller::balance::walker::Walker;
+    let path = a.policy.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_POLICY));
+    let file = PolicyFile::load(&path)?;
+    let gait = load_gait(&a.gait)?;
+    let sim = sim_config(a.engine, 1.0);
+    let plan = EvalPlan::standard(a.episodes, a.seed);
+    let mut task = file.task.clone();
+    task.push = plan.push;
+    let mut traced_sim = sim.clone();
+    traced_sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
+    let mut env = BalanceEnv::new(gait.clone(), traced_sim, task.clone())?;
+    let (outcome, trace) = eval::episode(&mut env, &file.policy, &plan, 0, true);
+    // The same walker without feedback, tick by tick, for Fig. 4.8.
+    let mut open = Walker::new(gait.clone(), task.speed, task.start_phase_rad, task.feedback);
+    let ticks = task.feedback.ticks_per_step;
+    let mut open_loop = Vec::with_capacity(trace.len());
+    for row in &trace {
+        for _ in 0..ticks {
+            open.tick();
+        }
+        open_loop.push((row.t_s, open.gait().network.output(1)));
+    }
+    let (relative, absolute) = analysis::regressions(&trace);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let write = |name: &str, chart: &controller::plot::Chart| -> Result<()> {
+        let p = a.out.join(name);
+        std::fs::write(&p, chart.to_svg(900.0, 450.0)).with_context(|| format!("writing {}", p.display()))
+    };
+    write("fig-4-8-pcpg-output.svg", &analysis::fig_4_8(&trace, &open_loop))?;
+    write("fig-4-9-feedback-phase.svg", &analysis::fig_4_9(&trace, absolute.as_ref()))?;
+    let [tilt, vel] = analysis::fig_4_10(&trace, absolute.as_ref());
+    write("fig-4-10-feedback-tilt.svg", &tilt)?;
+    write("fig-4-10-feedback-velocity.svg", &vel)?;
+    write("fig-4-11-time-series.svg", &analysis::fig_4_11(&trace))?;
+    let evaluate = |l: LinearPolicy| -> Result<EvalReport> {
+        Ok(eval::evaluate(&gait, &sim, &file.task, &BalancePolicy::Linear(l), &plan)?.0)
+    };
+    let relative_eval = relative.as_ref().map(|r| evaluate(analysis::relative_policy(r))).transpose()?;
+    let absolute_eval = absolute.as_ref().map(|r| evaluate(analysis::absolute_policy(r))).transpose()?;
+    #[derive(Serialize)]
+    struct Analysis {
+        policy: String,
+        engine: EngineKind,
+        traced_steps: usize,
+        traced_fell: bool,
+        relative_regression: Option<analysis::Regression>,
+        absolute_regression: Option<analysis::Regression>,
+        relative_policy: Option<EvalReport>,
+        absolute_policy: Option<EvalReport>,
+        figures: String,
+    }
+    eprintln!("wrote the figures to {}", a.out.display());
+    println!(
+        "{}",
+        serde_json::to_string(&Analysis {
+            policy: path.display().to_string(),
+            engine: a.engine,
+            traced_steps: outcome.steps,
+            traced_fell: outcome.fell,
+            relative_regression: relative,
+            absolute_regression: absolute,
+            relative_policy: relative_eval,
+            absolute_policy: absolute_eval,
+            figures: a.out.display().to_string(),
+        })?
+    );
+    Ok(())
 }
 
 fn probe_cmd(a: ProbeArgs) -> Result<()> {
@@ -224,13 +322,7 @@ fn probe_cmd(a: ProbeArgs) -> Result<()> {
         let policy = if f == 0.0 {
             BalancePolicy::None
         } else {
-            BalancePolicy::Linear(LinearPolicy {
-                bias: f,
-                tilt: 0.0,
-                tilt_rate: 0.0,
-                phase: 0.0,
-                lateral_velocity: 0.0,
-            })
+            BalancePolicy::Linear(LinearPolicy { bias: f, ..LinearPolicy::default() })
         };
         drop(BalanceEnv::new(gait.clone(), sim.clone(), task.clone())?);
         let mut times: Vec<f64> = (0..16)
@@ -311,7 +403,9 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     };
     let actors = a.actors.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let trained = match spec.algo {
-        Algo::Sarsa => train::train_sarsa(&gait, &sim, &spec.task, spec.episodes, actors, a.seed, report)?,
+        Algo::Sarsa => {
+            train::train_sarsa(&gait, &sim, &spec.task, train::sarsa_params(), spec.episodes, actors, a.seed, report)?
+        }
         Algo::Fqi => {
             let prior = a.prior.as_ref().map(|p| PolicyFile::load(p)).transpose()?;
             train::train_fqi(
@@ -456,7 +550,7 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
     for bias in [-0.6, -0.5, -0.4, -0.3, 0.0] {
         for tilt in [-2.0, 0.0, 1.0, 2.0, 3.0] {
             for tilt_rate in [-0.15, 0.0, 0.15, 0.3] {
-                grid.push(LinearPolicy { bias, tilt, tilt_rate, phase: 0.0, lateral_velocity: 0.0 });
+                grid.push(LinearPolicy { bias, tilt, tilt_rate, ..LinearPolicy::default() });
             }
         }
     }

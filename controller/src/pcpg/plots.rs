@@ -20,6 +20,7 @@ pub fn error_chart(traces: &Traces, learn_s: f64, title: &str) -> Chart {
                     1500,
                 ),
                 error_bars: None,
+                scatter: false,
             })
             .collect(),
         markers: vec![(learn_s, "teaching off".into())],
@@ -41,6 +42,7 @@ pub fn phase_chart(traces: &Traces, learn_s: f64) -> Chart {
                     1500,
                 ),
                 error_bars: None,
+                scatter: false,
             })
             .collect(),
         markers: vec![(learn_s, "teaching off".into())],

@@ -75,6 +75,7 @@ pub fn chart(title: &str, windows: &[Window]) -> Chart {
             label: "steps".into(),
             points: windows.iter().map(|w| (w.episode as f64, w.mean_steps)).collect(),
             error_bars: Some(windows.iter().map(|w| w.se_steps).collect()),
+            scatter: false,
         }],
         markers: Vec::new(),
     }

@@ -1,0 +1,211 @@
+//! The thesis's analysis of a learnt policy (§4.3, §4.3.1): an evaluation episode traced, the
+//! charts of Figs 4.8–4.11, and the two linear regressions of the policy.
+//!
+//! - Regression 1: the feedback change chosen at each agent step on [tilt, previous feedback,
+//!   phase, lateral velocity] (a relative policy, as the learnt one is);
+//! - Regression 2: the feedback itself (the cumulative sum of the changes) on [tilt, phase,
+//!   lateral velocity] (an absolute policy).
+//!
+//! Each comes with its coefficients divided by the regressors' standard deviations, as the thesis
+//! reports them (its [−21.79, −0.95, −0.0021, −1.38] and [−173.82, −0.0035, −1.74]).
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::env::TraceRow;
+use super::policy::LinearPolicy;
+use crate::plot::{Chart, Series};
+
+/// One fitted linear model.
+#[derive(Clone, Debug, Serialize)]
+pub struct Regression {
+    /// Names of the regressors, in order.
+    pub regressors: Vec<&'static str>,
+    /// Intercept.
+    pub intercept: f64,
+    /// Coefficients.
+    pub coefficients: Vec<f64>,
+    /// Standard deviation of each regressor over the episode.
+    pub regressor_sd: Vec<f64>,
+    /// Coefficients divided by those standard deviations (the thesis's figures).
+    pub coefficients_over_sd: Vec<f64>,
+    /// Mean squared error on the episode.
+    pub mse: f64,
+}
+
+/// Least squares of `y` on the columns of `x` with an intercept; `None` if singular.
+fn least_squares(names: Vec<&'static str>, x: &[Vec<f64>], y: &[f64]) -> Option<Regression> {
+    let n = y.len();
+    let k = x.len();
+    if n <= k + 1 {
+        return None;
+    }
+    let a = DMatrix::from_fn(n, k + 1, |i, j| if j == 0 { 1.0 } else { x[j - 1][i] });
+    let b = DVector::from_column_slice(y);
+    let beta = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
+    let residual = &a * &beta - &b;
+    let sd: Vec<f64> = x
+        .iter()
+        .map(|col| {
+            let m = col.iter().sum::<f64>() / n as f64;
+            (col.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1) as f64).sqrt()
+        })
+        .collect();
+    let coefficients: Vec<f64> = beta.iter().skip(1).copied().collect();
+    Some(Regression {
+        regressors: names,
+        intercept: beta[0],
+        coefficients_over_sd: coefficients.iter().zip(&sd).map(|(c, s)| if *s > 0.0 { c / s } else { 0.0 }).collect(),
+        coefficients,
+        regressor_sd: sd,
+        mse: residual.norm_squared() / n as f64,
+    })
+}
+
+/// Both regressions of a traced episode: (relative, absolute).
+pub fn regressions(trace: &[TraceRow]) -> (Option<Regression>, Option<Regression>) {
+    let tilt: Vec<f64> = trace.iter().map(|r| r.tilt_rad).collect();
+    let phase: Vec<f64> = trace.iter().map(|r| r.phase_rad).collect();
+    let vel: Vec<f64> = trace.iter().map(|r| r.lateral_velocity_m_s).collect();
+    let feedback: Vec<f64> = trace.iter().map(|r| r.feedback).collect();
+    let previous: Vec<f64> = std::iter::once(0.0).chain(feedback.iter().copied()).take(feedback.len()).collect();
+    let change: Vec<f64> = feedback.iter().zip(&previous).map(|(f, p)| f - p).collect();
+    let relative = least_squares(
+        vec!["lateral tilt", "previous feedback", "phase", "lateral velocity"],
+        &[tilt.clone(), previous, phase.clone(), vel.clone()],
+        &change,
+    );
+    let absolute = least_squares(vec!["lateral tilt", "phase", "lateral velocity"], &[tilt, phase, vel], &feedback);
+    (relative, absolute)
+}
+
+/// The relative regression as a policy the walker can run.
+pub fn relative_policy(r: &Regression) -> LinearPolicy {
+    LinearPolicy {
+        relative: true,
+        bias: r.intercept,
+        tilt: r.coefficients[0],
+        previous_feedback: r.coefficients[1],
+        phase: r.coefficients[2],
+        lateral_velocity: r.coefficients[3],
+        tilt_rate: 0.0,
+    }
+}
+
+/// The absolute regression as a policy the walker can run.
+pub fn absolute_policy(r: &Regression) -> LinearPolicy {
+    LinearPolicy {
+        bias: r.intercept,
+        tilt: r.coefficients[0],
+        phase: r.coefficients[1],
+        lateral_velocity: r.coefficients[2],
+        ..LinearPolicy::default()
+    }
+}
+
+fn series(label: &str, points: Vec<(f64, f64)>, scatter: bool) -> Series {
+    Series { label: label.into(), points, error_bars: None, scatter }
+}
+
+/// Fig. 4.8: the first roll PCPG's output with and without the feedback.
+pub fn fig_4_8(trace: &[TraceRow], open_loop: &[(f64, f64)]) -> Chart {
+    Chart {
+        title: "Left hip roll PCPG output, with the feedback and without (Fig. 4.8)".into(),
+        x_label: "time (s)".into(),
+        y_label: "rad".into(),
+        series: vec![
+            series("with feedback", trace.iter().map(|r| (r.t_s, r.hip_roll_rad)).collect(), false),
+            series("without", open_loop.to_vec(), false),
+        ],
+        markers: Vec::new(),
+    }
+}
+
+/// Fig. 4.9: the feedback against the phase, with the absolute linear model beside it.
+pub fn fig_4_9(trace: &[TraceRow], model: Option<&Regression>) -> Chart {
+    let mut s = vec![series("learnt feedback", trace.iter().map(|r| (r.phase_rad, r.feedback)).collect(), true)];
+    if let Some(m) = model {
+        let fit = trace.iter().map(|r| (r.phase_rad, predict(m, &[r.tilt_rad, r.phase_rad, r.lateral_velocity_m_s])));
+        s.push(series("linear model", fit.collect(), true));
+    }
+    Chart {
+        title: "Feedback against phase (Fig. 4.9)".into(),
+        x_label: "phase of the first oscillator (rad)".into(),
+        y_label: "feedback F".into(),
+        series: s,
+        markers: Vec::new(),
+    }
+}
+
+/// Fig. 4.10: the feedback against the tilt and against the lateral velocity, with the linear
+/// model.
+pub fn fig_4_10(trace: &[TraceRow], model: Option<&Regression>) -> [Chart; 2] {
+    let fit = |x: fn(&TraceRow) -> f64| -> Option<Series> {
+        model.map(|m| {
+            let pts = trace.iter().map(|r| (x(r), predict(m, &[r.tilt_rad, r.phase_rad, r.lateral_velocity_m_s])));
+            series("linear model", pts.collect(), true)
+        })
+    };
+    let tilt = Chart {
+        title: "Feedback against lateral tilt (Fig. 4.10, left)".into(),
+        x_label: "estimated lateral tilt (rad)".into(),
+        y_label: "feedback F".into(),
+        series: std::iter::once(series(
+            "learnt feedback",
+            trace.iter().map(|r| (r.tilt_rad, r.feedback)).collect(),
+            true,
+        ))
+        .chain(fit(|r| r.tilt_rad))
+        .collect(),
+        markers: Vec::new(),
+    };
+    let vel = Chart {
+        title: "Feedback against lateral velocity (Fig. 4.10, right)".into(),
+        x_label: "lateral velocity of the upper body (m/s)".into(),
+        y_label: "feedback F".into(),
+        series: std::iter::once(series(
+            "learnt feedback",
+            trace.iter().map(|r| (r.lateral_velocity_m_s, r.feedback)).collect(),
+            true,
+        ))
+        .chain(fit(|r| r.lateral_velocity_m_s))
+        .collect(),
+        markers: Vec::new(),
+    };
+    [tilt, vel]
+}
+
+/// Fig. 4.11: the feedback, the tilt and the lateral velocity over time.
+pub fn fig_4_11(trace: &[TraceRow]) -> Chart {
+    Chart {
+        title: "Feedback, lateral tilt and lateral velocity during an episode (Fig. 4.11)".into(),
+        x_label: "time (s)".into(),
+        y_label: "F; rad; m/s".into(),
+        series: vec![
+            series("feedback F", trace.iter().map(|r| (r.t_s, r.feedback)).collect(), false),
+            series("lateral tilt (rad)", trace.iter().map(|r| (r.t_s, r.tilt_rad)).collect(), false),
+            series("lateral velocity (m/s)", trace.iter().map(|r| (r.t_s, r.lateral_velocity_m_s)).collect(), false),
+        ],
+        markers: Vec::new(),
+    }
+}
+
+fn predict(m: &Regression, x: &[f64]) -> f64 {
+    m.intercept + m.coefficients.iter().zip(x).map(|(c, v)| c * v).sum::<f64>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn least_squares_recovers_a_known_plane() {
+        let x1: Vec<f64> = (0..50).map(|i| (f64::from(i) * 0.37).sin()).collect();
+        let x2: Vec<f64> = (0..50).map(|i| (f64::from(i) * 0.11).cos()).collect();
+        let y: Vec<f64> = x1.iter().zip(&x2).map(|(a, b)| 0.5 - 2.0 * a + 3.0 * b).collect();
+        let r = least_squares(vec!["a", "b"], &[x1.clone(), x2], &y).expect("regular");
+        assert!((r.intercept - 0.5).abs() < 1e-9 && (r.coefficients[0] + 2.0).abs() < 1e-9);
+        assert!((r.coefficients[1] - 3.0).abs() < 1e-9 && r.mse < 1e-18);
+        assert!((r.coefficients_over_sd[0] - (-2.0 / r.regressor_sd[0])).abs() < 1e-9);
+    }
+}
