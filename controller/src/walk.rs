@@ -12,7 +12,7 @@
 
 use std::time::Duration;
 
-use proto::client::{Client, ClientError};
+use proto::client::{Client, ClientError, FrameAge};
 use proto::msg::{ClientMsg, JointCommand, SensorFrame, ServerMsg, ServerState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -67,6 +67,82 @@ pub struct WalkReport {
     pub server_overruns: u64,
     /// The server's worst loop wake-up lateness (µs).
     pub server_worst_lateness_us: u32,
+    /// Frames read and skipped because a newer one had arrived behind them.
+    pub skipped_frames: u64,
+    /// Agent steps that had to act on a frame older than [`STALE_FRAME`], because no fresh
+    /// one came within [`FRESH_WAIT`].
+    pub stale_agent_steps: u64,
+}
+
+/// A frame older than this on arrival is stale for an agent step (two loop-to-controller
+/// hops of a loaded machine; frames come every 1 ms).
+pub const STALE_FRAME: Duration = Duration::from_millis(10);
+/// How long an agent step waits for a fresh frame before it acts on a stale one.
+pub const FRESH_WAIT: Duration = Duration::from_millis(20);
+
+/// The walk's view of the telemetry: the newest frame, and how old frames are on arrival.
+struct Frames {
+    newest: Option<SensorFrame>,
+    ages: FrameAge,
+    overruns_at_start: u64,
+}
+
+impl Frames {
+    /// Takes one message from the server; the age of the frame, if it was one.
+    fn take(&mut self, msg: ServerMsg, report: &mut WalkReport, walking: bool) -> Result<Option<Duration>, WalkError> {
+        match msg {
+            ServerMsg::Frame(f) => {
+                let age = self.ages.observe(f.time_ns);
+                report.server_overruns = f.health.overruns.saturating_sub(self.overruns_at_start);
+                report.server_worst_lateness_us = f.health.worst_lateness_us;
+                if let Some(truth) = f.truth {
+                    report.walked_m = Some(truth.position_m[0]);
+                    if truth.fallen && walking {
+                        report.fell = true;
+                        report.stopped = "the simulation's fall detector fired".into();
+                    }
+                }
+                if f.state == ServerState::Faulted {
+                    return Err(WalkError::Fault(format!("{:?}", f.fault)));
+                }
+                self.newest = Some(f);
+                Ok(Some(age))
+            }
+            ServerMsg::Error(e) => Err(WalkError::Remote(RemoteError::Refused(e.code, e.detail))),
+            _ => Ok(None),
+        }
+    }
+}
+
+/// Drains what has arrived; if the newest frame is older than [`STALE_FRAME`], waits up to
+/// [`FRESH_WAIT`] for a fresher one. Returns the age of the newest frame.
+async fn fresh_frame(
+    client: &mut Client,
+    frames: &mut Frames,
+    report: &mut WalkReport,
+    walking: bool,
+    mut age: Duration,
+) -> Result<Duration, WalkError> {
+    let drained = client.drain().map_err(WalkError::Lost)?;
+    for msg in drained.other {
+        frames.take(msg, report, walking)?;
+    }
+    report.skipped_frames += drained.frames.saturating_sub(1) as u64;
+    if let Some(f) = drained.newest {
+        age = frames.take(ServerMsg::Frame(f), report, walking)?.unwrap_or(age);
+    }
+    let give_up = Instant::now() + FRESH_WAIT;
+    while age > STALE_FRAME && !report.fell {
+        match tokio::time::timeout_at(give_up, client.recv()).await {
+            Err(_) => break,
+            Ok(msg) => {
+                if let Some(a) = frames.take(msg.map_err(WalkError::Lost)?, report, walking)? {
+                    age = a;
+                }
+            }
+        }
+    }
+    Ok(age)
 }
 
 /// Why a walk could not go on.
@@ -136,8 +212,8 @@ async fn walk(
     let stance = walker.start_pose();
     let from = start.joint_angle_rad;
     let mut report = WalkReport::default();
-    let overruns_at_start = start.health.overruns;
-    let mut newest = start;
+    let mut frames = Frames { newest: None, ages: FrameAge::new(), overruns_at_start: start.health.overruns };
+    let mut newest_age = Duration::ZERO;
     let mut lateness = Vec::new();
     let period = Duration::from_secs_f64(TICK_S);
     let t0 = Instant::now();
@@ -173,9 +249,20 @@ async fn walk(
                 } else {
                     let g = k - prelude_ticks;
                     if g == 0 {
-                        roll_offset = newest.tilt.roll_rad;
+                        roll_offset = frames.newest.as_ref().unwrap_or(&start).tilt.roll_rad;
                     }
                     if g.is_multiple_of(ticks_per_step) {
+                        // Act on the present: read what queued while this task was busy,
+                        // and if even the newest frame is old, wait (briefly) for a fresh one.
+                        let walking = k >= prelude_ticks;
+                        newest_age = fresh_frame(client, &mut frames, &mut report, walking, newest_age).await?;
+                        if report.fell {
+                            break;
+                        }
+                        if newest_age > STALE_FRAME {
+                            report.stale_agent_steps += 1;
+                        }
+                        let newest = frames.newest.as_ref().unwrap_or(&start);
                         let sensed = Sensed {
                             roll_rad: newest.tilt.roll_rad - roll_offset,
                             lateral_velocity_m_s: newest.truth.map_or(0.0, |t| t.velocity_m_s[1]),
@@ -204,25 +291,14 @@ async fn walk(
                     break;
                 }
             }
-            msg = client.recv() => match msg.map_err(WalkError::Lost)? {
-                ServerMsg::Frame(f) => {
-                    report.server_overruns = f.health.overruns.saturating_sub(overruns_at_start);
-                    report.server_worst_lateness_us = f.health.worst_lateness_us;
-                    if let Some(truth) = f.truth {
-                        report.walked_m = Some(truth.position_m[0]);
-                        if truth.fallen && k >= prelude_ticks {
-                            report.fell = true;
-                            report.stopped = "the simulation's fall detector fired".into();
-                            break;
-                        }
-                    }
-                    if f.state == ServerState::Faulted {
-                        return Err(WalkError::Fault(format!("{:?}", f.fault)));
-                    }
-                    newest = f;
+            msg = client.recv() => {
+                let msg = msg.map_err(WalkError::Lost)?;
+                if let Some(age) = frames.take(msg, &mut report, k >= prelude_ticks)? {
+                    newest_age = age;
                 }
-                ServerMsg::Error(e) => return Err(WalkError::Remote(RemoteError::Refused(e.code, e.detail))),
-                _ => {}
+                if report.fell {
+                    break;
+                }
             }
         }
     }

@@ -11,18 +11,23 @@
 //! # Ok(()) }
 //! ```
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use futures_util::{SinkExt, StreamExt};
+use futures_util::{FutureExt, SinkExt, StreamExt};
 use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
-use tokio::net::{TcpStream, ToSocketAddrs};
+use tokio::net::{TcpSocket, ToSocketAddrs, lookup_host};
 use tokio_util::codec::{FramedRead, FramedWrite};
 
 use crate::codec::{ClientCodec, CodecError};
-use crate::msg::{ClientMsg, Hello, HelloReply, RejectReason, ServerMsg, Welcome};
+use crate::msg::{ClientMsg, Hello, HelloReply, RejectReason, SensorFrame, ServerMsg, Welcome};
 
 /// How long [`Client::connect`] waits for the server's answer to the hello.
 pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// The receive buffer [`Client::connect`] asks the kernel for. Frames are about 800 bytes, so
+/// a client that pauses finds a few tens of them queued rather than hundreds; together with
+/// the server's bounded send buffer, that bounds how stale the oldest queued frame can be.
+pub const RECV_BUFFER_BYTES: u32 = 16 * 1024;
 
 /// Why a client operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -65,6 +70,86 @@ impl ClientReader {
             None => Err(ClientError::Closed),
         }
     }
+
+    /// Reads every message that has already arrived, without waiting, and keeps only the
+    /// newest frame of them: what a client does after a pause, so that it acts on the present
+    /// and not on what queued while it was away. The other messages are kept, in order.
+    pub fn drain(&mut self) -> Result<Drained, ClientError> {
+        let mut drained = Drained::default();
+        // `FramedRead` keeps partial frames in its own buffer, so polling it once and dropping
+        // the future loses nothing.
+        while let Some(next) = self.inner.next().now_or_never() {
+            match next {
+                Some(Ok(ServerMsg::Frame(f))) => {
+                    drained.frames += 1;
+                    drained.newest = Some(f);
+                }
+                Some(Ok(other)) => drained.other.push(other),
+                Some(Err(e)) => return Err(e.into()),
+                None => return Err(ClientError::Closed),
+            }
+        }
+        Ok(drained)
+    }
+}
+
+/// What [`ClientReader::drain`] found.
+#[derive(Debug, Default)]
+pub struct Drained {
+    /// The newest frame, if any arrived.
+    pub newest: Option<SensorFrame>,
+    /// How many frames were read (all but the newest are skipped).
+    pub frames: usize,
+    /// The other messages (status reports, errors, pongs), in arrival order.
+    pub other: Vec<ServerMsg>,
+}
+
+/// Estimates how old a frame is on arrival, from its `time_ns` and the local clock.
+///
+/// The offset between the two clocks is the smallest seen (the frame that waited least),
+/// allowed to grow by [`FrameAge::DRIFT`] of elapsed time so that clocks of two machines that
+/// run at slightly different rates do not make fresh frames look old. The first frame counts
+/// as fresh, so the estimate is a lower bound: it sees delays that change, not a constant one.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameAge {
+    origin: Instant,
+    offset_ns: Option<i128>,
+    last_local_ns: i128,
+}
+
+impl Default for FrameAge {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FrameAge {
+    /// Drift allowed between the two clocks (100 ppm; crystal clocks are within 50).
+    pub const DRIFT: f64 = 1e-4;
+
+    /// An estimator that has seen no frame.
+    pub fn new() -> Self {
+        Self { origin: Instant::now(), offset_ns: None, last_local_ns: 0 }
+    }
+
+    /// Records a frame received now and returns its age.
+    pub fn observe(&mut self, frame_time_ns: u64) -> Duration {
+        self.observe_at(frame_time_ns, Instant::now())
+    }
+
+    /// Records a frame received at `now` and returns its age.
+    pub fn observe_at(&mut self, frame_time_ns: u64, now: Instant) -> Duration {
+        let local_ns = now.saturating_duration_since(self.origin).as_nanos() as i128;
+        let sample = local_ns - i128::from(frame_time_ns);
+        let allowed = match self.offset_ns {
+            None => sample,
+            Some(o) => o + ((local_ns - self.last_local_ns) as f64 * Self::DRIFT) as i128,
+        };
+        let offset = allowed.min(sample);
+        self.offset_ns = Some(offset);
+        self.last_local_ns = local_ns;
+        Duration::from_nanos(u64::try_from(sample - offset).unwrap_or(u64::MAX))
+    }
 }
 
 /// The sending half of a connection.
@@ -96,11 +181,28 @@ fn kind(msg: &ServerMsg) -> &'static str {
     }
 }
 
+/// Connects to the first address that answers, with TCP_NODELAY and a receive buffer of
+/// [`RECV_BUFFER_BYTES`].
+async fn connect_bounded(addr: impl ToSocketAddrs) -> std::io::Result<tokio::net::TcpStream> {
+    let mut last = None;
+    for a in lookup_host(addr).await? {
+        let socket = if a.is_ipv4() { TcpSocket::new_v4()? } else { TcpSocket::new_v6()? };
+        socket.set_recv_buffer_size(RECV_BUFFER_BYTES)?;
+        match socket.connect(a).await {
+            Ok(stream) => {
+                stream.set_nodelay(true)?;
+                return Ok(stream);
+            }
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, "the address resolved to nothing")))
+}
+
 impl Client {
-    /// Connects (with TCP_NODELAY), sends `hello` and waits for the server's answer.
+    /// Connects (with TCP_NODELAY and a bounded receive buffer), sends `hello` and waits for the server's answer.
     pub async fn connect(addr: impl ToSocketAddrs, hello: Hello) -> Result<Client, ClientError> {
-        let stream = TcpStream::connect(addr).await.map_err(ClientError::Connect)?;
-        stream.set_nodelay(true).map_err(ClientError::Connect)?;
+        let stream = connect_bounded(addr).await.map_err(ClientError::Connect)?;
         let (r, w) = stream.into_split();
         let mut reader = ClientReader { inner: FramedRead::new(r, ClientCodec::default()) };
         let mut writer = ClientWriter { inner: FramedWrite::new(w, ClientCodec::default()) };
@@ -130,6 +232,11 @@ impl Client {
     /// The next message from the server.
     pub async fn recv(&mut self) -> Result<ServerMsg, ClientError> {
         self.reader.recv().await
+    }
+
+    /// Reads what has arrived without waiting; see [`ClientReader::drain`].
+    pub fn drain(&mut self) -> Result<Drained, ClientError> {
+        self.reader.drain()
     }
 
     /// Splits the connection so that one task can send while another receives.

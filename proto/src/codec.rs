@@ -265,11 +265,11 @@ mod tests {
 
     #[test]
     fn other_versions_are_named_even_when_the_rest_differs() {
-        // A version-3 hello with fields this version does not know.
-        let payload = [0u8, 3, 0, 0, 9, 9, 9];
+        // A version-4 hello with fields this version does not know.
+        let payload = [0u8, 4, 0, 0, 9, 9, 9];
         assert!(matches!(
             ClientMsg::decode(&payload),
-            Err(DecodeError::Invalid(ValueError::UnknownVersion { got: 3 }))
+            Err(DecodeError::Invalid(ValueError::UnknownVersion { got: 4 }))
         ));
         // A big version number as a multi-byte varint.
         let payload = [0u8, 0xac, 0x02, 0, 0];

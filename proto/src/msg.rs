@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::joint::{Joint, JointAngles, JointMap};
 
 /// The protocol version this crate speaks.
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 /// Longest accepted shared token, in bytes.
 pub const MAX_TOKEN_LEN: usize = 64;
 /// Longest free-text detail in an error report, in bytes.
@@ -176,6 +176,9 @@ pub enum ClientMsg {
     Push(Push),
     /// Ask for a [`ServerMsg::Pong`]; from a controller it also feeds the watchdog.
     Ping(u64),
+    /// Ask for a [`ServerMsg::Status`] now (either role); from a controller it also feeds the
+    /// watchdog.
+    StatusRequest,
 }
 
 /// The server's operating state.
@@ -347,8 +350,12 @@ pub enum ErrorCode {
     StaleCommand,
     /// The loop's request queue is full; the request was dropped.
     Busy,
-    /// The client did not read its telemetry in time; the server closes the connection.
+    /// Reserved: a client that does not read its telemetry in time is disconnected, but this
+    /// code cannot reach it through its full socket, so the server never sends it.
     TooSlow,
+    /// The server is stopping (SIGTERM, or the service is stopped); it closes the connection
+    /// after this.
+    ShuttingDown,
 }
 
 /// A request failed; `detail` says why in words.
@@ -472,6 +479,10 @@ fn version(v: u16) -> Result<(), ValueError> {
 
 impl Validate for JointCommand {
     fn validate(&self) -> Result<(), ValueError> {
+        if self.seq == 0 {
+            // 0 is the frames' "no command yet".
+            return Err(ValueError::OutOfRange { field: "command.seq", value: 0.0, allowed: "1..=2^64-1" });
+        }
         if self.horizon_us > MAX_HORIZON_US {
             return Err(ValueError::OutOfRange {
                 field: "command.horizon_us",
@@ -521,7 +532,9 @@ impl Validate for ClientMsg {
             }
             ClientMsg::Command(c) => c.validate(),
             ClientMsg::Push(p) => p.validate(),
-            ClientMsg::Arm | ClientMsg::Disarm | ClientMsg::Reset | ClientMsg::Ping(_) => Ok(()),
+            ClientMsg::Arm | ClientMsg::Disarm | ClientMsg::Reset | ClientMsg::Ping(_) | ClientMsg::StatusRequest => {
+                Ok(())
+            }
         }
     }
 }

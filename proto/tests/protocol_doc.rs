@@ -65,6 +65,7 @@ fn examples() -> Vec<(&'static str, Example)> {
         ("reset", Client(ClientMsg::Reset)),
         ("push", Client(ClientMsg::Push(Push { force_n: [0.0, 20.0, 0.0], duration_us: 100_000 }))),
         ("ping", Client(ClientMsg::Ping(7))),
+        ("status_request", Client(ClientMsg::StatusRequest)),
         (
             "welcome",
             Server(ServerMsg::HelloReply(HelloReply::Accepted(Welcome {

@@ -77,7 +77,7 @@ fn timing() -> impl Strategy<Value = LoopTiming> {
 fn client_msg() -> impl Strategy<Value = ClientMsg> {
     prop_oneof![
         (role(), proptest::option::of("[ -~]{0,64}")).prop_map(|(r, t)| ClientMsg::Hello(Hello::new(r, t))),
-        (any::<u64>(), 0..=MAX_HORIZON_US, within_limits()).prop_map(|(seq, horizon_us, target_rad)| {
+        (1..=u64::MAX, 0..=MAX_HORIZON_US, within_limits()).prop_map(|(seq, horizon_us, target_rad)| {
             ClientMsg::Command(JointCommand { seq, horizon_us, target_rad })
         }),
         Just(ClientMsg::Arm),
@@ -86,6 +86,7 @@ fn client_msg() -> impl Strategy<Value = ClientMsg> {
         (proptest::array::uniform3(-57.0..57.0f64), 1..=MAX_PUSH_DURATION_US)
             .prop_map(|(force_n, duration_us)| ClientMsg::Push(Push { force_n, duration_us })),
         any::<u64>().prop_map(ClientMsg::Ping),
+        Just(ClientMsg::StatusRequest),
     ]
 }
 

@@ -38,6 +38,9 @@ pub enum StartError {
     Thread(std::io::Error),
 }
 
+/// How long [`Server::shutdown`] waits for clients to take their notice and close.
+pub const SHUTDOWN_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
+
 /// A running server. Dropping it stops the loop; [`Server::shutdown`] also waits for it.
 pub struct Server {
     local_addr: SocketAddr,
@@ -134,8 +137,16 @@ impl Server {
     }
 
     /// Stops accepting, stops the loop and the pump, and returns the backend.
+    ///
+    /// Every client first gets an `Error(ShuttingDown)` and its connection closed; the loop
+    /// keeps holding the pose until they are gone (at most [`SHUTDOWN_GRACE`]).
     pub async fn shutdown(mut self) -> Option<Box<dyn Backend>> {
         self.accept.abort();
+        self.relay.announce_shutdown();
+        let grace = tokio::time::Instant::now() + SHUTDOWN_GRACE;
+        while self.relay.sessions() > 0 && tokio::time::Instant::now() < grace {
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+        }
         self.shared.request_stop();
         let loop_thread = self.loop_thread.take();
         let pump_thread = self.pump_thread.take();

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 
 use bytes::Bytes;
 use proto::codec::frame_bytes;
-use proto::msg::{BackendKind, Capabilities, Fault, ServerMsg, ServerState, StatusReport};
+use proto::msg::{BackendKind, Capabilities, ErrorCode, ErrorReport, Fault, ServerMsg, ServerState, StatusReport};
 use tokio::net::TcpListener;
 use tokio::sync::{broadcast, watch};
 
@@ -29,7 +29,17 @@ pub struct Broadcast {
     pub controller_only: bool,
     /// The complete frame.
     pub bytes: Bytes,
+    /// The session closes its connection after sending it (the server is stopping).
+    pub last: bool,
+    /// It is a status report (the controller's session sends no frame before its first).
+    pub status: bool,
 }
+
+/// Failed handshakes from one address within [`HANDSHAKE_WINDOW`] after which it is refused
+/// outright until the window ends.
+pub const MAX_FAILED_HANDSHAKES: u32 = 10;
+/// The window over which failed handshakes are counted.
+pub const HANDSHAKE_WINDOW: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// A request that could not be queued for the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,7 +59,25 @@ pub struct Relay {
     next_session: AtomicU32,
     clock: MonotonicClock,
     shared: Arc<Shared>,
-    loop_state: Mutex<(ServerState, Option<Fault>)>,
+    loop_state: Mutex<LoopState>,
+    failed_handshakes: Mutex<std::collections::HashMap<std::net::IpAddr, FailedHandshakes>>,
+}
+
+/// The loop's state as the relay last heard it.
+#[derive(Clone, Copy, Debug)]
+struct LoopState {
+    state: ServerState,
+    fault: Option<Fault>,
+    controller: bool,
+}
+
+/// Failed handshakes (bad or missing tokens) from one address.
+#[derive(Clone, Copy, Debug)]
+pub struct FailedHandshakes {
+    /// Failures in the current window.
+    pub count: u32,
+    /// When the window started.
+    pub since: std::time::Instant,
 }
 
 /// What [`Relay::new`] needs besides the configuration.
@@ -87,7 +115,8 @@ impl Relay {
             next_session: AtomicU32::new(1),
             clock: parts.clock,
             shared: parts.shared,
-            loop_state: Mutex::new((ServerState::Calibrating, None)),
+            loop_state: Mutex::new(LoopState { state: ServerState::Calibrating, fault: None, controller: false }),
+            failed_handshakes: Mutex::new(std::collections::HashMap::new()),
         })
     }
 
@@ -120,14 +149,37 @@ impl Relay {
         self.controller.lock().unwrap_or_else(|p| p.into_inner()).is_some()
     }
 
-    /// Records the loop's state (from the pump).
-    fn set_loop_state(&self, state: ServerState, fault: Option<Fault>) {
-        *self.loop_state.lock().unwrap_or_else(|p| p.into_inner()) = (state, fault);
+    /// Records the loop's state (from the pump); `controller` when the loop reported it.
+    fn set_loop_state(&self, state: ServerState, fault: Option<Fault>, controller: Option<bool>) {
+        let mut s = self.loop_state.lock().unwrap_or_else(|p| p.into_inner());
+        s.state = state;
+        s.fault = fault;
+        if let Some(c) = controller {
+            s.controller = c;
+        }
     }
 
-    /// The server's status now.
+    /// Counts a failed handshake from `ip`; returns how many there were in the last minute.
+    fn handshake_failed(&self, ip: std::net::IpAddr) -> u32 {
+        let mut m = self.failed_handshakes.lock().unwrap_or_else(|p| p.into_inner());
+        let now = std::time::Instant::now();
+        // Forget old windows so that the table cannot grow without bound.
+        m.retain(|_, f| now.duration_since(f.since) < HANDSHAKE_WINDOW);
+        let f = m.entry(ip).or_insert(FailedHandshakes { count: 0, since: now });
+        f.count += 1;
+        f.count
+    }
+
+    /// Whether `ip` failed too many handshakes in the last minute.
+    fn handshakes_blocked(&self, ip: std::net::IpAddr) -> bool {
+        let m = self.failed_handshakes.lock().unwrap_or_else(|p| p.into_inner());
+        m.get(&ip).is_some_and(|f| f.count >= MAX_FAILED_HANDSHAKES && f.since.elapsed() < HANDSHAKE_WINDOW)
+    }
+
+    /// The server's status now. The state, fault and controller presence are the loop's, as
+    /// its last event or frame reported them, so that every status is one the loop was in.
     pub fn status_report(&self) -> StatusReport {
-        let (state, fault) = *self.loop_state.lock().unwrap_or_else(|p| p.into_inner());
+        let LoopState { state, fault, controller } = *self.loop_state.lock().unwrap_or_else(|p| p.into_inner());
         StatusReport {
             state,
             fault,
@@ -139,7 +191,7 @@ impl Relay {
                 worst_compute_us: self.shared.worst_compute_us(),
             },
             timing: self.shared.timing(),
-            controller_connected: self.controller_connected(),
+            controller_connected: controller,
         }
     }
 
@@ -147,9 +199,26 @@ impl Relay {
     fn broadcast(&self, msg: &ServerMsg, controller_only: bool) {
         match frame_bytes(msg) {
             // No receivers is fine: nobody is connected.
-            Ok(bytes) => drop(self.events.send(Broadcast { controller_only, bytes })),
+            Ok(bytes) => {
+                let status = matches!(msg, ServerMsg::Status(_));
+                drop(self.events.send(Broadcast { controller_only, bytes, last: false, status }))
+            }
             Err(e) => tracing::error!("cannot encode a broadcast: {e}"),
         }
+    }
+
+    /// Tells every session that the server is stopping, which then closes its connection.
+    pub fn announce_shutdown(&self) {
+        let msg = ServerMsg::Error(ErrorReport::new(ErrorCode::ShuttingDown, "the robot-server is stopping"));
+        match frame_bytes(&msg) {
+            Ok(bytes) => drop(self.events.send(Broadcast { controller_only: false, bytes, last: true, status: false })),
+            Err(e) => tracing::error!("cannot encode the shutdown notice: {e}"),
+        }
+    }
+
+    /// Sessions that completed the handshake and are still open (observers and controller).
+    pub fn sessions(&self) -> usize {
+        self.clients.load(Ordering::Relaxed) + usize::from(self.controller_connected())
     }
 
     /// Sends the current status to every session.

@@ -33,15 +33,28 @@ pub fn spawn(
         {
             tracing::warn!("telemetry pump: cannot use SCHED_FIFO priority {priority}: {e}");
         }
+        let mut dropped_seen = 0;
         loop {
             std::thread::park_timeout(IDLE_WAKE);
             let stopping = relay.shared.stop_requested();
+            // The frame first, then the events: the loop reports a change before it publishes
+            // the frame showing it, so every event behind this frame is in the ring now, and
+            // its status goes out before the frame.
+            let fresh = frames.update();
             while let Ok(event) = events.pop() {
                 handle_event(&relay, event);
             }
-            if frames.update() {
+            if fresh {
                 let frame = *frames.output_buffer();
-                relay.set_loop_state(frame.state, frame.fault);
+                // The state comes from the loop's events, which carry the controller's presence
+                // with it, so that every status is one the loop was in. Only when an event was
+                // lost (its ring full) does the frame's state take over.
+                let dropped = relay.shared.dropped_events.load(std::sync::atomic::Ordering::Relaxed);
+                if dropped != dropped_seen {
+                    dropped_seen = dropped;
+                    tracing::warn!("{dropped} loop events lost in all; state resynchronised from a frame");
+                    relay.set_loop_state(frame.state, frame.fault, None);
+                }
                 match frame_bytes(&ServerMsg::Frame(frame)) {
                     Ok(bytes) => {
                         frame_tx.send_replace(bytes);
@@ -58,8 +71,8 @@ pub fn spawn(
 
 fn handle_event(relay: &Relay, event: LoopEvent) {
     match event {
-        LoopEvent::State { state, fault } => {
-            relay.set_loop_state(state, fault);
+        LoopEvent::State { state, fault, controller } => {
+            relay.set_loop_state(state, fault, Some(controller));
             match fault {
                 Some(f) => tracing::warn!("state {state:?}: fault latched: {f}"),
                 None => tracing::info!("state {state:?}"),

@@ -1,10 +1,12 @@
 //! One client connection: handshake, then a reader (requests in) and a writer (telemetry out).
 //!
-//! The handshake checks the version, the client limit, the token and command authority. After
-//! it, the reader decodes requests and queues the controller's for the loop; the writer sends
-//! replies, broadcasts and the newest frame. Each write must finish within the configured
-//! timeout, or the client is dropped as too slow. Any malformed frame ends the connection with
-//! an error report, since the byte stream can no longer be trusted.
+//! The handshake checks the version, the token, command authority and, for observers, the
+//! observer limit (the controller's place never counts against it). After it, the reader
+//! decodes requests and queues the controller's for the loop; the writer sends replies,
+//! broadcasts and the newest frame. Each write must finish within the configured timeout, or
+//! the client is dropped as too slow. Any malformed frame ends the connection with an error
+//! report, since the byte stream can no longer be trusted. A wrong or missing token costs the
+//! peer a second, and ten of them within a minute get its address refused for the rest of it.
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -34,12 +36,15 @@ const DIRECT_QUEUE: usize = 32;
 /// Kernel send buffer per client. Small, so that a slow reader's backlog stays short (about 90
 /// frames) and it is detected within the write timeout instead of after megabytes.
 const SEND_BUFFER_BYTES: usize = 64 * 1024;
+/// The controller's send buffer: smaller, so that a controller that pauses finds at most a
+/// few tens of stale frames queued (the kernel doubles the figure for its bookkeeping).
+const CONTROLLER_SEND_BUFFER_BYTES: usize = 8 * 1024;
 /// Time the writer gets to flush the last replies of a closing connection.
 const FLUSH_ON_CLOSE: Duration = Duration::from_millis(500);
 
 type Reader = FramedRead<OwnedReadHalf, ServerCodec>;
 
-/// Counts the connection in the relay's client total while it lives.
+/// Counts an observer in the relay's observer total while it lives.
 struct Counted<'a>(&'a Relay);
 
 impl Drop for Counted<'_> {
@@ -48,27 +53,45 @@ impl Drop for Counted<'_> {
     }
 }
 
-/// Holds command authority; on drop tells the loop the controller is gone, then releases it,
-/// in that order, so that a new controller's requests always queue behind the loss.
+/// Queues `request` for the loop, waiting (asynchronously) while the queue is full: the loop
+/// drains it every period, so a full queue empties within a few. False if it stayed full.
+async fn push_surely(relay: &Relay, request: LoopRequest) -> bool {
+    for _ in 0..100 {
+        if relay.push_request(request).is_ok() {
+            return true;
+        }
+        tokio::time::sleep(Duration::from_millis(1)).await;
+    }
+    tracing::error!("the loop's request queue stayed full; {request:?} not delivered");
+    false
+}
+
+/// Holds command authority. [`Authority::release`] tells the loop the controller is gone, then
+/// releases it, in that order, so that a new controller's requests always queue behind the
+/// loss. The loop reports the change, and the pump broadcasts the status.
 struct Authority {
     relay: Arc<Relay>,
     session: u32,
+    released: bool,
+}
+
+impl Authority {
+    async fn release(mut self) {
+        push_surely(&self.relay, LoopRequest::ControllerLost).await;
+        self.relay.release_authority(self.session);
+        self.released = true;
+    }
 }
 
 impl Drop for Authority {
     fn drop(&mut self) {
-        let mut tries = 0;
-        while self.relay.push_request(LoopRequest::ControllerLost).is_err() {
-            // The loop drains the queue every period; a full queue empties within a few.
-            tries += 1;
-            if tries > 100 {
-                tracing::error!("the loop's request queue stayed full; controller loss not delivered");
-                break;
+        // Only when the session ended without `release` (a panic): one try, never blocking.
+        if !self.released {
+            if self.relay.push_request(LoopRequest::ControllerLost).is_err() {
+                tracing::error!("the loop's request queue is full; controller loss not delivered");
             }
-            std::thread::sleep(Duration::from_millis(1));
+            self.relay.release_authority(self.session);
         }
-        self.relay.release_authority(self.session);
-        self.relay.broadcast_status();
     }
 }
 
@@ -127,8 +150,6 @@ pub async fn run(stream: TcpStream, peer: SocketAddr, relay: Arc<Relay>) {
     if let Err(e) = nix::sys::socket::setsockopt(&stream, nix::sys::socket::sockopt::SndBuf, &SEND_BUFFER_BYTES) {
         tracing::warn!(%peer, "cannot bound the send buffer: {e}");
     }
-    let over_limit = relay.clients.fetch_add(1, Ordering::Relaxed) >= relay.cfg.max_clients;
-    let _counted = Counted(&relay);
     let session = relay.next_session.fetch_add(1, Ordering::Relaxed);
     let write_timeout = Duration::from_millis(u64::from(relay.cfg.client_write_timeout_ms));
     let (r, w) = stream.into_split();
@@ -149,22 +170,48 @@ pub async fn run(stream: TcpStream, peer: SocketAddr, relay: Arc<Relay>) {
         }
         FirstMessage::Gone => return,
     };
-    if over_limit {
-        return send_and_close(w, &reject(RejectReason::TooManyClients), write_timeout).await;
+    if relay.handshakes_blocked(peer.ip()) {
+        tracing::warn!(session, %peer, "refused: too many failed handshakes from this address in the last minute");
+        return send_and_close(w, &reject(RejectReason::BadToken), write_timeout).await;
     }
     if let Err(reason) = check_token(&relay, &hello) {
+        let failures = relay.handshake_failed(peer.ip());
+        tracing::warn!(session, %peer, failures, "failed handshake: {reason}");
+        // Guessing costs a second per try.
+        tokio::time::sleep(Duration::from_secs(1)).await;
         return send_and_close(w, &reject(reason), write_timeout).await;
     }
-    let _authority = match hello.role {
-        Role::Controller if relay.take_authority(session) => Some(Authority { relay: relay.clone(), session }),
+    let _counted = match hello.role {
+        // The controller's place is its own: observers can never take it.
+        Role::Controller => None,
+        Role::Observer => {
+            let over = relay.clients.fetch_add(1, Ordering::Relaxed) >= relay.cfg.max_clients;
+            let counted = Counted(&relay);
+            if over {
+                return send_and_close(w, &reject(RejectReason::TooManyClients), write_timeout).await;
+            }
+            Some(counted)
+        }
+    };
+    let authority = match hello.role {
+        Role::Controller if relay.take_authority(session) => {
+            Some(Authority { relay: relay.clone(), session, released: false })
+        }
         Role::Controller => return send_and_close(w, &reject(RejectReason::ControllerPresent), write_timeout).await,
         Role::Observer => None,
     };
+    if authority.is_some()
+        && let Err(e) =
+            nix::sys::socket::setsockopt(w.as_ref(), nix::sys::socket::sockopt::SndBuf, &CONTROLLER_SEND_BUFFER_BYTES)
+    {
+        tracing::warn!(%peer, "cannot bound the controller's send buffer: {e}");
+    }
     tracing::info!(session, %peer, role = ?hello.role, "client connected");
 
     let (direct_tx, direct_rx) = mpsc::channel(DIRECT_QUEUE);
     let controller = hello.role == Role::Controller;
-    let mut writer = tokio::spawn(write_loop(w, relay.clone(), controller, direct_rx, write_timeout));
+    // Subscribed before anything is broadcast, so that this session sees every status from now.
+    let events = relay.events.subscribe();
     let welcome = Welcome {
         version: PROTOCOL_VERSION,
         session,
@@ -174,11 +221,19 @@ pub async fn run(stream: TcpStream, peer: SocketAddr, relay: Arc<Relay>) {
         capabilities: relay.capabilities,
     };
     let mut requests = Requests { relay: &relay, role: hello.role, last_seq: None, direct: &direct_tx };
+    // Queued before the writer starts, which sends replies first: nothing can precede them.
     requests.reply(&ServerMsg::HelloReply(HelloReply::Accepted(welcome)));
-    if controller {
-        relay.broadcast_status();
-    } else {
+    if !controller {
         requests.reply(&ServerMsg::Status(relay.status_report()));
+    }
+    let mut writer = tokio::spawn(write_loop(w, relay.clone(), controller, direct_rx, events, write_timeout));
+    if controller {
+        // The loop reports the new controller, and the pump broadcasts the status to everyone,
+        // this session included; its writer holds frames back until that status.
+        if !push_surely(&relay, LoopRequest::ControllerJoined).await {
+            // Better a status the loop has not confirmed than a session without frames.
+            relay.broadcast_status();
+        }
     }
 
     let end = loop {
@@ -198,6 +253,9 @@ pub async fn run(stream: TcpStream, peer: SocketAddr, relay: Arc<Relay>) {
     };
     drop(direct_tx);
     finish_writer(&mut writer).await;
+    if let Some(a) = authority {
+        a.release().await;
+    }
     tracing::info!(session, %peer, "client disconnected: {end}");
 }
 
@@ -246,6 +304,12 @@ impl Requests<'_> {
                 }
                 self.reply(&ServerMsg::Pong { nonce, time_ns: self.relay.now_ns() });
             }
+            (role, ClientMsg::StatusRequest) => {
+                if role == Role::Controller {
+                    self.queue(LoopRequest::Heartbeat);
+                }
+                self.reply(&ServerMsg::Status(self.relay.status_report()));
+            }
             (_, ClientMsg::Hello(_)) => self.error(ErrorCode::WrongState, "the hello was already received"),
             (Role::Observer, _) => {
                 self.error(ErrorCode::NotController, "observers may only read; connect as the controller to command")
@@ -277,6 +341,7 @@ impl Requests<'_> {
 /// Why the writer stopped.
 enum WriteEnd {
     Done,
+    ShuttingDown,
     TooSlow(Duration),
     Io(std::io::Error),
 }
@@ -285,23 +350,28 @@ impl WriteEnd {
     fn describe(self) -> String {
         match self {
             WriteEnd::Done => "writer finished".to_owned(),
+            WriteEnd::ShuttingDown => "the server is stopping".to_owned(),
             WriteEnd::TooSlow(t) => format!("too slow: its socket took no data for {} ms", t.as_millis()),
             WriteEnd::Io(e) => format!("write failed: {e}"),
         }
     }
 }
 
-/// Sends replies first, then broadcasts, then the newest frame; each write within `timeout`.
+/// Sends replies first, then broadcasts, then the newest frame (after the first status); each
+/// write within `timeout`.
 async fn write_loop(
     mut w: OwnedWriteHalf,
     relay: Arc<Relay>,
     controller: bool,
     mut direct: mpsc::Receiver<Bytes>,
+    mut events: tokio::sync::broadcast::Receiver<super::Broadcast>,
     timeout: Duration,
 ) -> WriteEnd {
     let mut frames = relay.frames.clone();
     frames.mark_unchanged();
-    let mut events = relay.events.subscribe();
+    // Frames start after the first status: observers have it queued before the writer starts,
+    // the controller gets it from the loop once the loop knows of it.
+    let mut status_sent = !controller;
     loop {
         let bytes = tokio::select! {
             biased;
@@ -313,11 +383,23 @@ async fn write_loop(
                 }
             },
             event = events.recv() => match event {
-                Ok(b) if controller || !b.controller_only => b.bytes,
+                Ok(b) if b.last => {
+                    // The server is stopping: the notice, then the close.
+                    let _ = tokio::time::timeout(timeout, async {
+                        let _ = w.write_all(&b.bytes).await;
+                        let _ = w.shutdown().await;
+                    })
+                    .await;
+                    return WriteEnd::ShuttingDown;
+                }
+                Ok(b) if controller || !b.controller_only => {
+                    status_sent |= b.status;
+                    b.bytes
+                }
                 Ok(_) | Err(RecvError::Lagged(_)) => continue,
                 Err(RecvError::Closed) => return WriteEnd::Done,
             },
-            changed = frames.changed() => {
+            changed = frames.changed(), if status_sent => {
                 if changed.is_err() {
                     return WriteEnd::Done;
                 }

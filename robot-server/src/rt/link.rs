@@ -37,6 +37,8 @@ pub enum LoopRequest {
     Push(Push),
     /// The controller is alive (a ping).
     Heartbeat,
+    /// A controller connected.
+    ControllerJoined,
     /// The controller's connection closed.
     ControllerLost,
 }
@@ -44,12 +46,15 @@ pub enum LoopRequest {
 /// Something the loop reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LoopEvent {
-    /// The state or the latched fault changed.
+    /// The state, the latched fault or the controller's presence changed (or a controller
+    /// joined, which is always reported).
     State {
         /// New state.
         state: ServerState,
         /// Latched fault.
         fault: Option<Fault>,
+        /// Whether a controller is connected.
+        controller: bool,
     },
     /// A controller request was refused.
     Refused(Refusal),

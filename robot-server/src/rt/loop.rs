@@ -52,6 +52,8 @@ pub struct RtLoop<B: Backend, C: Clock> {
     refused_command_reported: bool,
     frame_seq: u64,
     overruns: u64,
+    /// Report the state this cycle even if it did not change (the first cycle, a new controller).
+    report_state: bool,
 }
 
 impl<B: Backend, C: Clock> RtLoop<B, C> {
@@ -79,6 +81,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
             refused_command_reported: false,
             frame_seq: 0,
             overruns: 0,
+            report_state: true,
         })
     }
 
@@ -119,7 +122,7 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
 
     /// One cycle at `now_ns`, standing for `periods` loop periods (more than one after an overrun).
     pub fn cycle(&mut self, now_ns: u64, periods: u64) {
-        let before = (self.supervisor.state(), self.supervisor.fault());
+        let before = (self.supervisor.state(), self.supervisor.fault(), self.supervisor.controller());
         let dt_s = periods as f64 * self.period_s;
 
         self.sense();
@@ -142,13 +145,15 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
         if let Err(e) = self.backend.write(&targets, dt_s) {
             self.fail(e);
         }
+        // The change is reported before the frame that shows it, so that the relay's status
+        // is never behind a frame a client has already read.
+        let after = (self.supervisor.state(), self.supervisor.fault(), self.supervisor.controller());
+        if after != before || self.report_state {
+            self.report_state = false;
+            self.link.report(LoopEvent::State { state: after.0, fault: after.1, controller: after.2 });
+        }
         self.publish(now_ns);
         self.link.shared.cycles.fetch_add(1, Ordering::Relaxed);
-
-        let after = (self.supervisor.state(), self.supervisor.fault());
-        if after != before {
-            self.link.report(LoopEvent::State { state: after.0, fault: after.1 });
-        }
     }
 
     fn sense(&mut self) {
@@ -216,6 +221,11 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
                 }
             }
             LoopRequest::Heartbeat => {}
+            LoopRequest::ControllerJoined => {
+                self.supervisor.controller_joined();
+                // A new controller always gets a status, even if nothing else changed.
+                self.report_state = true;
+            }
             LoopRequest::ControllerLost => self.supervisor.controller_lost(),
         }
     }

@@ -24,6 +24,7 @@ pub struct Refusal {
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     state: ServerState,
+    controller: bool,
     fault: Option<Fault>,
     watchdog_cycles: u64,
     silent_cycles: u64,
@@ -35,7 +36,14 @@ impl Supervisor {
     /// controller silent for more than `watchdog_cycles` latches a fault.
     pub fn new(calibration_cycles: u64, watchdog_cycles: u64) -> Self {
         let state = if calibration_cycles == 0 { ServerState::Disarmed } else { ServerState::Calibrating };
-        Supervisor { state, fault: None, watchdog_cycles, silent_cycles: 0, calibration_left: calibration_cycles }
+        Supervisor {
+            state,
+            controller: false,
+            fault: None,
+            watchdog_cycles,
+            silent_cycles: 0,
+            calibration_left: calibration_cycles,
+        }
     }
 
     /// Current state.
@@ -111,8 +119,20 @@ impl Supervisor {
         self.disarm();
     }
 
+    /// Whether a controller is connected (as the loop knows it: joined and not lost since).
+    pub fn controller(&self) -> bool {
+        self.controller
+    }
+
+    /// A controller connected.
+    pub fn controller_joined(&mut self) {
+        self.controller = true;
+        self.silent_cycles = 0;
+    }
+
     /// The controller's connection closed: a fault if it was armed.
     pub fn controller_lost(&mut self) {
+        self.controller = false;
         if self.armed() {
             self.latch(Fault::ControllerDisconnected);
         }

@@ -33,6 +33,20 @@ pub async fn controller(server: &Server) -> Client {
     Client::connect(server.local_addr(), Hello::new(Role::Controller, None)).await.expect("controller accepted")
 }
 
+/// A controller, once the previous one's place is free (its release follows its close).
+pub async fn next_controller(server: &Server) -> Client {
+    for _ in 0..200 {
+        match Client::connect(server.local_addr(), Hello::new(Role::Controller, None)).await {
+            Ok(c) => return c,
+            Err(proto::client::ClientError::Rejected {
+                reason: proto::msg::RejectReason::ControllerPresent, ..
+            }) => tokio::time::sleep(Duration::from_millis(5)).await,
+            Err(e) => panic!("controller refused: {e}"),
+        }
+    }
+    panic!("the previous controller's place was not freed within a second");
+}
+
 pub async fn observer(server: &Server) -> Client {
     Client::connect(server.local_addr(), Hello::new(Role::Observer, None)).await.expect("observer accepted")
 }
@@ -78,8 +92,8 @@ pub fn knee_command(seq: u64, knee_rad: f64, horizon_us: u32) -> ClientMsg {
 /// Connects a controller, waits for calibration to end, and arms.
 pub async fn armed_controller(server: &Server) -> Client {
     use proto::msg::ServerState;
-    let mut c = controller(server).await;
-    wait_frame(&mut c, Duration::from_secs(5), |f| f.state == ServerState::Disarmed).await;
+    let mut c = next_controller(server).await;
+    wait_frame(&mut c, Duration::from_secs(5), |f| f.state != ServerState::Calibrating).await;
     c.send(&ClientMsg::Arm).await.expect("send arm");
     wait_frame(&mut c, Duration::from_secs(5), |f| f.state == ServerState::Armed).await;
     c
