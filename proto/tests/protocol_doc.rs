@@ -177,3 +177,25 @@ fn hex_examples_in_the_protocol_document_decode() {
         assert_eq!(&encode(e), bytes, "example {name}: re-encoding differs");
     }
 }
+
+#[test]
+fn the_joint_limit_table_in_the_protocol_document_is_the_servers() {
+    let doc = include_str!("../../docs/protocol.md");
+    let table = doc.split("<!-- joint-limits -->").nth(1).expect("docs/protocol.md has no joint-limit table");
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2) // the header and its rule
+        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), proto::JOINT_COUNT);
+    for (i, row) in rows.iter().enumerate() {
+        let joint = Joint::from_index(i).expect("index");
+        let limits = joint.limits();
+        assert_eq!(row[0], i.to_string());
+        assert_eq!(row[1], joint.name(), "row {i}");
+        let parse = |s: &str| s.parse::<f64>().unwrap_or_else(|e| panic!("row {i}: {s}: {e}"));
+        assert_eq!((parse(row[2]), parse(row[3])), (limits.min_rad, limits.max_rad), "{}", joint.name());
+    }
+}

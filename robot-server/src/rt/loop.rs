@@ -150,6 +150,8 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
         let after = (self.supervisor.state(), self.supervisor.fault(), self.supervisor.controller());
         if after != before || self.report_state {
             self.report_state = false;
+            // A new state (or a new controller) gets its own refusal of the first command.
+            self.refused_command_reported = false;
             self.link.report(LoopEvent::State { state: after.0, fault: after.1, controller: after.2 });
         }
         self.publish(now_ns);
@@ -186,7 +188,8 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
                 self.refused_command_reported = false;
             }
             LoopRequest::Command(_) => {
-                // Report the first refused command after each change of state, not all of them.
+                // Report the first refused command after each change of state or controller, not
+                // all of them.
                 if !self.refused_command_reported {
                     self.refused_command_reported = true;
                     self.refuse(Refusal {
