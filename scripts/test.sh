@@ -8,6 +8,9 @@ cargo fmt --all -- --check
 cargo build --workspace --all-targets --locked
 cargo clippy --workspace --all-targets --locked -- -D warnings
 cargo test --workspace --locked
+# The Python client (standard library only) against the server just built: spec, server and
+# client must agree.
+ROBOT_SERVER=target/debug/robot-server python3 -m unittest discover -s clients/python/tests -t clients/python
 # The optional MuJoCo engine: fetch its library (PyPI wheel), then lint and test it too.
 eval "$(scripts/setup-mujoco.sh)"
 cargo clippy -p sim-backend -p robot-server -p controller --features mujoco --all-targets --locked -- -D warnings
