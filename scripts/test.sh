@@ -11,6 +11,8 @@ cargo test --workspace --locked
 # The Python client (standard library only) against the server just built: spec, server and
 # client must agree.
 ROBOT_SERVER=target/debug/robot-server python3 -m unittest discover -s clients/python/tests -t clients/python
+# Fault and load tests, short: floods, a stalled and a killed controller, SIGTERM, a 15 s soak.
+python3 scripts/reliability.py --smoke
 # The optional MuJoCo engine: fetch its library (PyPI wheel), then lint and test it too.
 eval "$(scripts/setup-mujoco.sh)"
 cargo clippy -p sim-backend -p robot-server -p controller --features mujoco --all-targets --locked -- -D warnings

@@ -189,16 +189,23 @@ pub async fn walk_remote(
             _ => {}
         }
     }
+    // Everything slow (the network's set-up, the policy) before arming: once armed, the
+    // server's watchdog wants a message every 50 ms.
+    let task = &policy.task;
+    let walker = Walker::new(gait, plan.speed, task.start_phase_rad, task.feedback);
+    let actor = Actor::new(policy.policy.clone(), task);
     let start = remote::prepare(&mut client).await?;
-    let result = walk(&mut client, gait, policy, plan, start, stop, &mut progress).await;
+    let result = walk(&mut client, walker, actor, policy, plan, start, stop, &mut progress).await;
     // Leave the robot holding still whatever happened (the server may be gone already).
     let _ = client.send(&ClientMsg::Disarm).await;
     result
 }
 
+#[allow(clippy::too_many_arguments)] // One call site; the pieces of a walk, each named.
 async fn walk(
     client: &mut Client,
-    gait: Gait,
+    mut walker: Walker,
+    mut actor: Actor,
     policy: &PolicyFile,
     plan: &WalkPlan,
     start: SensorFrame,
@@ -206,8 +213,6 @@ async fn walk(
     progress: &mut impl FnMut(&WalkReport),
 ) -> Result<WalkReport, WalkError> {
     let task = &policy.task;
-    let mut walker = Walker::new(gait, plan.speed, task.start_phase_rad, task.feedback);
-    let mut actor = Actor::new(policy.policy.clone(), task);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let stance = walker.start_pose();
     let from = start.joint_angle_rad;

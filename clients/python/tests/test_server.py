@@ -5,97 +5,29 @@ by `cargo build`). Each test class starts its own server on an ephemeral port.
 """
 
 import os
-import re
 import signal
 import socket
 import struct
-import subprocess
 import sys
-import tempfile
-import threading
 import time
 import unittest
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from robot_client import Closed, Connection, Refused, joints, wire  # noqa: E402
+from robot_client import Closed, Refused, joints, wire  # noqa: E402
+from robot_client.local import LocalServer  # noqa: E402
 from robot_client.wire import ErrorCode, Fault, Frame, RejectReason, Role, ServerState, Status  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[3]
 SERVER = Path(os.environ.get("ROBOT_SERVER", ROOT / "target" / "debug" / "robot-server"))
 
 
-class RobotServer:
-    """A robot-server process with the mock backend, normal scheduling and a short calibration."""
-
-    def __init__(self, token=None, max_clients=16):
-        if not SERVER.exists():
-            raise unittest.SkipTest(f"{SERVER} is not built (cargo build -p robot-server)")
-        cfg = (ROOT / "config" / "robot-server.toml").read_text()
-        subs = {
-            r'^listen = .*$': 'listen = "127.0.0.1:0"',
-            r'^max_clients = .*$': f"max_clients = {max_clients}",
-            r'^priority = .*$': "priority = 0",
-            r'^relay_priority = .*$': "relay_priority = 0",
-            r'^backend_priority = .*$': "backend_priority = 0",
-            r'^lock_memory = .*$': "lock_memory = false",
-            r'^cpu_dma_latency_us = .*$': "",
-            r'^calibration_ms = .*$': "calibration_ms = 100",
-            r'^kind = "sim".*$': 'kind = "mock"',
-        }
-        for pattern, repl in subs.items():
-            cfg, n = re.subn(pattern, repl, cfg, count=1, flags=re.M)
-            assert n == 1, pattern
-        if token:
-            cfg = cfg.replace("[server]\n", f'[server]\ntoken = "{token}"\n', 1)
-        self.dir = tempfile.TemporaryDirectory()
-        path = Path(self.dir.name) / "robot-server.toml"
-        path.write_text(cfg)
-        self.proc = subprocess.Popen(
-            [str(SERVER), "--config", str(path)],
-            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
-        )
-        self.log = []
-        found = threading.Event()
-
-        def read():
-            for line in self.proc.stderr:
-                self.log.append(line)
-                m = re.search(r"listening on 127\.0\.0\.1:(\d+)", line)
-                if m:
-                    self.port = int(m.group(1))
-                    found.set()
-
-        threading.Thread(target=read, daemon=True).start()
-        if not found.wait(10):
-            self.stop()
-            raise RuntimeError("robot-server did not start:\n" + "".join(self.log))
-
-    def connect(self, role, token=None):
-        """A connection; a controller waits (up to 2 s) for the previous one's place."""
-        deadline = time.monotonic() + 2
-        while True:
-            try:
-                return Connection.open("127.0.0.1", self.port, role, token)
-            except Refused as e:
-                if e.rejection.reason != RejectReason.CONTROLLER_PRESENT or time.monotonic() > deadline:
-                    raise
-                time.sleep(0.01)
-
-    def armed(self):
-        c = self.connect(Role.CONTROLLER)
-        c.wait_for(lambda m: isinstance(m, Frame) and m.state != ServerState.CALIBRATING, 5)
-        c.arm()
-        c.wait_state(ServerState.ARMED)
-        return c
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.kill()
-        self.proc.wait()
-        self.proc.stderr.close()
-        self.dir.cleanup()
+def RobotServer(**kw):
+    """The server under test: the mock backend, normal scheduling, a short calibration."""
+    if not SERVER.exists() and "ROBOT_SERVER" not in os.environ:
+        raise unittest.SkipTest(f"{SERVER} is not built (cargo build -p robot-server)")
+    return LocalServer(SERVER, "mock", **kw)
 
 
 def raw_frames(sock, timeout_s=2.0):
