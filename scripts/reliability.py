@@ -15,6 +15,7 @@ server's RSS is sampled). Every test asserts its outcome and the script exits 1 
 
 import argparse
 import json
+import select
 import signal
 import socket
 import statistics
@@ -95,29 +96,62 @@ class GapCounter(threading.Thread):
         return {"frames": self.frames, "missed": self.missed, "gaps": self.gaps, "worst_gap": self.worst_gap}
 
 
+class Discarder(threading.Thread):
+    """Reads and discards whatever arrives on its sockets, so that accepted observers that the
+    test holds open are not dropped as too slow (which would free their places)."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.socks = []
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+
+    def add(self, s):
+        with self.lock:
+            self.socks.append(s)
+
+    def run(self):
+        while not self.stop.is_set():
+            with self.lock:
+                socks = list(self.socks)
+            if not socks:
+                time.sleep(0.01)
+                continue
+            readable, _, _ = select.select(socks, [], [], 0.05)
+            for s in readable:
+                try:
+                    s.recv(65536)
+                except OSError:
+                    pass
+
+
 def test_flood(args):
     server = LocalServer(args.server, args.backend)
+    discarder = Discarder()
+    discarder.start()
     try:
         socks = []
+        accepted = refused = other = 0
         for _ in range(args.connections):
             s = socket.create_connection(("127.0.0.1", server.port))
             s.sendall(wire.encode(wire.Hello(Role.OBSERVER)))
-            socks.append(s)
-        accepted = refused = other = 0
-        for s in socks:
             s.settimeout(5)
             m = read_frame(s)
             if isinstance(m, wire.Welcome):
                 accepted += 1
+                discarder.add(s)
             elif isinstance(m, wire.Rejected) and m.reason == RejectReason.TOO_MANY_CLIENTS:
                 refused += 1
             else:
                 other += 1
+            socks.append(s)
         t = time.monotonic()
         c = server.connect(Role.CONTROLLER)
         controller_ms = (time.monotonic() - t) * 1e3
         first = c.recv(1.0)
         c.close()
+        discarder.stop.set()
+        discarder.join()
         for s in socks:
             s.close()
         report(
@@ -276,31 +310,54 @@ def test_soak(args):
         observers = [GapCounter(server) for _ in range(2)]
         for o in observers:
             o.start()
-        walker = subprocess.Popen(
-            [str(args.controller), "walk", "--server", server.address, "--seconds", str(args.soak_s)],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=ROOT, text=True,
-        )
-        rss = []
-        while walker.poll() is None:
-            rss.append(server.rss_kib())
-            time.sleep(min(10.0, args.soak_s / 20))
-        out = walker.stdout.read().strip().splitlines()
-        walk = json.loads(out[-1]) if out else {}
+        samples = []  # (s since start, RSS KiB, overruns so far)
+        stop = threading.Event()
+        t0 = time.monotonic()
+
+        def sample():
+            while not stop.is_set():
+                samples.append((time.monotonic() - t0, server.rss_kib(), observers[0].overruns))
+                stop.wait(min(10.0, args.soak_s / 20))
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        # Walks back to back until the soak's time is up: a walk that falls ends early, and
+        # the next one resets the simulated robot and starts again.
+        walks = []
+        while (left := args.soak_s - (time.monotonic() - t0)) > 10.0:
+            out = subprocess.run(
+                [str(args.controller), "walk", "--server", server.address, "--seconds", f"{left - 4.0:.0f}"],
+                capture_output=True, text=True, cwd=ROOT,
+            )
+            lines = out.stdout.strip().splitlines()
+            walks.append(json.loads(lines[-1]) if out.returncode == 0 and lines else {"error": out.stderr.strip()[-200:]})
+            if "error" in walks[-1]:
+                break
+        stop.set()
+        sampler.join()
         for o in observers:
             o.stop.set()
             o.join()
         status = server.connect(Role.OBSERVER).request_status()
+        rss = [r for _, r, _ in samples]
         # Flat: the last quarter's mean within 2 % (or 1 MiB) of the second quarter's.
         q = max(1, len(rss) // 4)
         early, late = statistics.mean(rss[q : 2 * q]), statistics.mean(rss[-q:])
         flat = abs(late - early) <= max(1024, 0.02 * early)
+        bursts = [b[2] - a[2] for a, b in zip(samples, samples[1:])]
+        ok_walks = [w for w in walks if "error" not in w]
         report(
-            "soak", flat and walker.returncode == 0,
-            seconds=args.soak_s, backend=args.backend, walk={k: walk.get(k) for k in (
-                "walked_s", "walked_m", "fell", "stopped", "late_commands", "stale_agent_steps", "skipped_frames")},
+            "soak", flat and len(ok_walks) == len(walks) and status.fault is None,
+            seconds=round(time.monotonic() - t0), backend=args.backend,
+            walks=len(walks), falls=sum(1 for w in ok_walks if w["fell"]),
+            walked_s=[round(w["walked_s"], 1) for w in ok_walks],
+            late_commands=sum(w["late_commands"] for w in ok_walks),
+            stale_agent_steps=sum(w["stale_agent_steps"] for w in ok_walks),
             rss_kib_first=rss[0], rss_kib_second_quarter=round(early), rss_kib_last_quarter=round(late),
             rss_kib_max=max(rss), rss_samples=len(rss), server_overruns=status.health.overruns,
+            worst_overruns_per_sample=max(bursts, default=0), sample_s=round(min(10.0, args.soak_s / 20), 1),
             lateness_p99_us=status.timing_us[1], observers=[o.figures() for o in observers],
+            errors=[w["error"] for w in walks if "error" in w],
         )
     finally:
         server.stop()

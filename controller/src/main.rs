@@ -56,6 +56,10 @@ enum Command {
         /// Shared token, if the server requires one (or set ROBOT_SERVER_TOKEN).
         #[arg(long, env = "ROBOT_SERVER_TOKEN")]
         token: Option<String>,
+        /// Push the (simulated) robot once, as `balance eval` does: up to 5 N sideways for
+        /// 0.1 s, 5 to 20 s into the walk, drawn from this seed.
+        #[arg(long)]
+        push_seed: Option<u64>,
     },
     /// Play a vendor motion file on a robot-server, open loop.
     Play {
@@ -235,7 +239,9 @@ fn walk_cmd(
     speed: Option<f64>,
     seconds: f64,
     token: Option<String>,
+    push_seed: Option<u64>,
 ) -> Result<()> {
+    use controller::balance::eval::EvalPlan;
     use controller::balance::policy::PolicyFile;
     use controller::pcpg::gait::Gait;
     use controller::walk::{WalkPlan, walk_remote};
@@ -249,7 +255,12 @@ fn walk_cmd(
     if !(speed > 0.1 && speed <= 3.0) {
         bail!("--speed must be in (0.1, 3], got {speed}");
     }
-    let plan = WalkPlan { speed, seconds };
+    let push = push_seed.and_then(|seed| {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        EvalPlan::standard(1, seed).push.map(|p| p.draw(&mut rng))
+    });
+    let plan = WalkPlan { speed, seconds, push };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start tokio")?;
     let mut last_report = 0;
     let report = rt
@@ -294,8 +305,8 @@ fn main() -> Result<()> {
             pcpg_learn(motion, speed, out, learn_s, free_s, variant, oscillators)
         }
         Command::Balance { command } => cmd::balance::run(command),
-        Command::Walk { gait, policy, server, speed, seconds, token } => {
-            walk_cmd(gait, policy, server, speed, seconds, token)
+        Command::Walk { gait, policy, server, speed, seconds, token, push_seed } => {
+            walk_cmd(gait, policy, server, speed, seconds, token, push_seed)
         }
         Command::Play { motion, speed, server, token, seconds } => {
             if !(speed > 0.1 && speed <= 4.0) {

@@ -13,7 +13,7 @@
 use std::time::Duration;
 
 use proto::client::{Client, ClientError, FrameAge};
-use proto::msg::{ClientMsg, JointCommand, SensorFrame, ServerMsg, ServerState};
+use proto::msg::{ClientMsg, JointCommand, Push, SensorFrame, ServerMsg, ServerState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -38,6 +38,9 @@ pub struct WalkPlan {
     pub speed: f64,
     /// Stop after this long walking (s).
     pub seconds: f64,
+    /// One push to apply (a simulated robot only): (time after the gait's start s, world
+    /// force N, duration s), as [`crate::balance::env::PushPlan::draw`] makes them.
+    pub push: Option<(f64, [f64; 3], f64)>,
 }
 
 /// What a walk did: the last stdout line of `controller walk`.
@@ -229,6 +232,7 @@ async fn walk(
     let approach_ticks = (APPROACH_S / TICK_S).round() as u64;
     let ticks_per_step = u64::from(task.feedback.ticks_per_step.max(1));
     let mut roll_offset = 0.0;
+    let mut pushed = false;
     tokio::pin!(stop);
     loop {
         tokio::select! {
@@ -278,6 +282,14 @@ async fn walk(
                         progress(&report);
                     }
                     report.walked_s = (g + 1) as f64 * TICK_S;
+                    if let Some((at_s, force_n, duration_s)) = plan.push
+                        && !pushed
+                        && g as f64 * TICK_S >= at_s
+                    {
+                        pushed = true;
+                        let duration_us = (duration_s * 1e6).round() as u32;
+                        client.send(&ClientMsg::Push(Push { force_n, duration_us })).await.map_err(WalkError::Lost)?;
+                    }
                     walker.tick()
                 };
                 seq += 1;

@@ -21,7 +21,8 @@ class LocalServer:
     privileges; `port` and `pid` are known once the constructor returns.
     """
 
-    def __init__(self, binary, backend="mock", token=None, max_clients=16, calibration_ms=100):
+    def __init__(self, binary, backend="mock", token=None, max_clients=16, calibration_ms=100, sim=None):
+        """`sim` maps keys of the `[sim]` section to TOML values to replace (e.g. `{"seed": "3"}`)."""
         binary = Path(binary)
         if not binary.exists():
             raise FileNotFoundError(f"{binary} is not built (cargo build -p robot-server)")
@@ -41,6 +42,14 @@ class LocalServer:
             cfg, n = re.subn(pattern, repl, cfg, count=1, flags=re.M)
             if n != 1:
                 raise RuntimeError(f"config/robot-server.toml has no line matching {pattern}")
+        for key, value in (sim or {}).items():
+            head, sep, rest = cfg.partition("\n[sim]\n")
+            if not sep:
+                raise RuntimeError("config/robot-server.toml has no [sim] section")
+            rest, n = re.subn(rf"^{re.escape(key)} = .*$", f"{key} = {value}", rest, count=1, flags=re.M)
+            if n != 1:
+                raise RuntimeError(f"config/robot-server.toml's [sim] has no key {key}")
+            cfg = head + sep + rest
         if token:
             cfg = cfg.replace("[server]\n", f'[server]\ntoken = "{token}"\n', 1)
         self.dir = tempfile.TemporaryDirectory()

@@ -44,6 +44,15 @@ pub struct PushPlan {
     pub window_s: (f64, f64),
 }
 
+impl PushPlan {
+    /// One push drawn from the plan: (start time s, world force N, duration s).
+    pub fn draw(&self, rng: &mut impl rand::Rng) -> (f64, [f64; 3], f64) {
+        let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        let at = rng.random_range(self.window_s.0..self.window_s.1.max(self.window_s.0 + 1e-9));
+        (at, [0.0, side * rng.random_range(0.0..self.max_force_n.max(1e-9)), 0.0], self.duration_s)
+    }
+}
+
 /// The task's constants.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -352,11 +361,7 @@ impl Environment for BalanceEnv {
         self.time_s = 0.0;
         self.fell = false;
         self.pushed = false;
-        self.push = self.cfg.push.map(|p| {
-            let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
-            let at = rng.random_range(p.window_s.0..p.window_s.1.max(p.window_s.0 + 1e-9));
-            (at, [0.0, side * rng.random_range(0.0..p.max_force_n.max(1e-9)), 0.0], p.duration_s)
-        });
+        self.push = self.cfg.push.map(|p| p.draw(rng));
         if let Some(t) = &mut self.trace {
             t.clear();
         }

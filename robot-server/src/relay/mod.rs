@@ -73,11 +73,11 @@ struct LoopState {
 
 /// Failed handshakes (bad or missing tokens) from one address.
 #[derive(Clone, Copy, Debug)]
-pub struct FailedHandshakes {
+struct FailedHandshakes {
     /// Failures in the current window.
-    pub count: u32,
+    count: u32,
     /// When the window started.
-    pub since: std::time::Instant,
+    since: std::time::Instant,
 }
 
 /// What [`Relay::new`] needs besides the configuration.
