@@ -16,6 +16,7 @@ server's RSS is sampled). Every test asserts its outcome and the script exits 1 
 import argparse
 import json
 import select
+import selectors
 import signal
 import socket
 import statistics
@@ -278,27 +279,50 @@ def test_silent(args):
     try:
         gaps = GapCounter(server)
         gaps.start()
-        t0 = time.monotonic()
-        socks = [socket.create_connection(("127.0.0.1", server.port)) for _ in range(args.connections)]
+        sel = selectors.DefaultSelector()
+        opened, closed, data = {}, {}, {}
+
+        def watch(timeout):
+            for key, _ in sel.select(timeout):
+                i = key.data
+                chunk = key.fileobj.recv(4096)
+                if chunk:
+                    data[i] += chunk
+                else:
+                    closed[i] = time.monotonic()
+                    sel.unregister(key.fileobj)
+
+        socks = []
+        for i in range(args.connections):
+            s = socket.create_connection(("127.0.0.1", server.port))
+            opened[i], data[i] = time.monotonic(), b""
+            s.setblocking(False)
+            sel.register(s, selectors.EVENT_READ, i)
+            socks.append(s)
+            watch(0)
         # A controller is served while they wait.
         c = server.connect(Role.CONTROLLER)
         first = c.recv(1.0)
         c.close()
+        deadline = time.monotonic() + 5
+        while len(closed) < len(socks) and time.monotonic() < deadline:
+            watch(0.1)
         told = 0
-        closed_after = []
-        for s in socks:
-            s.settimeout(5)
-            m = read_frame(s)
-            told += isinstance(m, wire.Error) and m.code == ErrorCode.MALFORMED and "no hello" in m.detail
-            closed_after.append(time.monotonic() - t0)
-            s.close()
+        for i in range(len(socks)):
+            b = data[i]
+            if len(b) >= 2 and len(b) == 2 + struct.unpack(">H", b[:2])[0]:
+                m = wire.decode_server(b[2:])
+                told += isinstance(m, wire.Error) and m.code == ErrorCode.MALFORMED and "no hello" in m.detail
+            socks[i].close()
+        after = sorted(closed[i] - opened[i] for i in closed)
         time.sleep(0.2)
         gaps.stop.set()
         gaps.join()
         report(
-            "silent", told == args.connections and isinstance(first, Status),
-            connections=args.connections, told_no_hello=told,
-            all_closed_after_s=round(max(closed_after), 2), observer=gaps.figures(),
+            "silent", told == args.connections and len(closed) == args.connections and isinstance(first, Status),
+            connections=args.connections, opened_in_s=round(opened[len(socks) - 1] - opened[0], 2), told_no_hello=told,
+            closed=len(closed), closed_after_open_s_median=round(statistics.median(after), 3) if after else None,
+            closed_after_open_s_max=round(max(after), 3) if after else None, observer=gaps.figures(),
         )
     finally:
         server.stop()

@@ -1,4 +1,6 @@
-//! An async TCP client for the robot-server: connect, hand-shake, then send and receive.
+//! An async TCP client for the robot-server: connect, hand-shake, then send and receive;
+//! after a pause, [`Client::drain`] skips to the newest frame, and [`FrameAge`] tells how old
+//! a frame is on arrival (docs/protocol.md, "Slow readers and stale frames").
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), proto::client::ClientError> {
