@@ -1,9 +1,10 @@
 //! `controller walk`: the balanced walk over TCP, in real time: the same [`Walker`] and policy
 //! the in-process training drives, now against a robot-server.
 //!
-//! Every 8 ms (the controller's own absolute-deadline timer, `docs/decisions.md` §38) the
+//! Every 8 ms (the controller's own absolute-deadline timer, `docs/decisions.md` §39) the
 //! walker steps its network and the targets go out with an 8 ms horizon, which the server
-//! interpolates at 1 ms. Every agent step (64 ms) the policy reads the newest sensor frame: the
+//! interpolates at 1 ms. Every agent step (64 ms) the policy reads the newest sensor frame,
+//! after draining what queued and waiting up to 20 ms for one younger than 10 ms (§41): the
 //! lateral tilt is the server's own gyro integration, taken relative to its value when the gait
 //! starts; the lateral velocity, for policies that use it, is the simulator's ground truth in the
 //! frame (none on a real robot). Before the gait starts, the walker brings the robot from
@@ -263,8 +264,7 @@ async fn walk(
                     if g.is_multiple_of(ticks_per_step) {
                         // Act on the present: read what queued while this task was busy,
                         // and if even the newest frame is old, wait (briefly) for a fresh one.
-                        let walking = k >= prelude_ticks;
-                        newest_age = fresh_frame(client, &mut frames, &mut report, walking, newest_age).await?;
+                        newest_age = fresh_frame(client, &mut frames, &mut report, true, newest_age).await?;
                         if report.fell {
                             break;
                         }
