@@ -60,6 +60,9 @@ enum Command {
         /// 0.1 s, 5 to 20 s into the walk, drawn from this seed.
         #[arg(long)]
         push_seed: Option<u64>,
+        /// What times the 8 ms ticks: the controller's own timer, or every 8th server frame.
+        #[arg(long, value_enum, default_value_t = controller::walk::CadenceClock::Timer)]
+        clock: controller::walk::CadenceClock,
     },
     /// Play a vendor motion file on a robot-server, open loop.
     Play {
@@ -232,6 +235,7 @@ fn pcpg_learn(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)] // The walk's command-line options, one by one.
 fn walk_cmd(
     gait: PathBuf,
     policy: PathBuf,
@@ -240,6 +244,7 @@ fn walk_cmd(
     seconds: f64,
     token: Option<String>,
     push_seed: Option<u64>,
+    clock: controller::walk::CadenceClock,
 ) -> Result<()> {
     use controller::balance::eval::EvalPlan;
     use controller::balance::policy::PolicyFile;
@@ -260,7 +265,7 @@ fn walk_cmd(
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         EvalPlan::standard(1, seed).push.map(|p| p.draw(&mut rng))
     });
-    let plan = WalkPlan { speed, seconds, push };
+    let plan = WalkPlan { speed, seconds, push, clock };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start tokio")?;
     let mut last_report = 0;
     let report = rt
@@ -305,8 +310,8 @@ fn main() -> Result<()> {
             pcpg_learn(motion, speed, out, learn_s, free_s, variant, oscillators)
         }
         Command::Balance { command } => cmd::balance::run(command),
-        Command::Walk { gait, policy, server, speed, seconds, token, push_seed } => {
-            walk_cmd(gait, policy, server, speed, seconds, token, push_seed)
+        Command::Walk { gait, policy, server, speed, seconds, token, push_seed, clock } => {
+            walk_cmd(gait, policy, server, speed, seconds, token, push_seed, clock)
         }
         Command::Play { motion, speed, server, token, seconds } => {
             if !(speed > 0.1 && speed <= 4.0) {

@@ -42,6 +42,19 @@ pub struct WalkPlan {
     /// One push to apply (a simulated robot only): (time after the gait's start s, world
     /// force N, duration s), as [`crate::balance::env::PushPlan::draw`] makes them.
     pub push: Option<(f64, [f64; 3], f64)>,
+    /// What times the 8 ms ticks.
+    pub clock: CadenceClock,
+}
+
+/// What times the walk's 8 ms ticks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum CadenceClock {
+    /// The controller's own absolute-deadline timer (tokio's `sleep_until`).
+    #[default]
+    Timer,
+    /// The server's frames: a tick on every 8th frame, phase-locked to the server's loop.
+    Frames,
 }
 
 /// What a walk did: the last stdout line of `controller walk`.
@@ -71,6 +84,18 @@ pub struct WalkReport {
     pub server_overruns: u64,
     /// The server's worst loop wake-up lateness (µs).
     pub server_worst_lateness_us: u32,
+    /// What timed the ticks.
+    pub clock: CadenceClock,
+    /// The cadence as the server saw it: the intervals between the loop's taking one command
+    /// and the next, from the frames' `last_command_seq` and `time_ns` (µs; the median should
+    /// be 8000, whatever the clock).
+    pub applied_interval_p50_us: f64,
+    /// 99th percentile (µs).
+    pub applied_interval_p99_us: f64,
+    /// Longest (µs).
+    pub applied_interval_max_us: f64,
+    /// Intervals longer than 1.5 periods (12 ms): a command that came late to the server.
+    pub applied_late: u64,
     /// Frames read and skipped because a newer one had arrived behind them.
     pub skipped_frames: u64,
     /// Agent steps that had to act on a frame older than [`STALE_FRAME`], because no fresh
@@ -89,6 +114,10 @@ struct Frames {
     newest: Option<SensorFrame>,
     ages: FrameAge,
     overruns_at_start: u64,
+    /// The newest `last_command_seq` seen, and the server time it first showed.
+    applied: Option<(u64, u64)>,
+    /// Server-time intervals between commands taken (µs).
+    applied_intervals_us: Vec<f64>,
 }
 
 impl Frames {
@@ -97,6 +126,14 @@ impl Frames {
         match msg {
             ServerMsg::Frame(f) => {
                 let age = self.ages.observe(f.time_ns);
+                match self.applied {
+                    Some((seq, at_ns)) if f.last_command_seq != seq => {
+                        self.applied_intervals_us.push(f.time_ns.saturating_sub(at_ns) as f64 / 1e3);
+                        self.applied = Some((f.last_command_seq, f.time_ns));
+                    }
+                    None if f.last_command_seq > 0 => self.applied = Some((f.last_command_seq, f.time_ns)),
+                    _ => {}
+                }
                 report.server_overruns = f.health.overruns.saturating_sub(self.overruns_at_start);
                 report.server_worst_lateness_us = f.health.worst_lateness_us;
                 if let Some(truth) = f.truth {
@@ -221,12 +258,22 @@ async fn walk(
     let stance = walker.start_pose();
     let from = start.joint_angle_rad;
     let mut report = WalkReport::default();
-    let mut frames = Frames { newest: None, ages: FrameAge::new(), overruns_at_start: start.health.overruns };
+    let mut frames = Frames {
+        newest: None,
+        ages: FrameAge::new(),
+        overruns_at_start: start.health.overruns,
+        applied: None,
+        applied_intervals_us: Vec::new(),
+    };
+    // On the frames' clock, a tick is due at every 8th frame from the first one read.
+    let frames_per_tick = (TICK_S * 1e3).round() as u64; // the loop's 1 ms period
+    let mut next_tick_seq = start.seq + frames_per_tick;
+    let far = Duration::from_secs(3600);
     let mut newest_age = Duration::ZERO;
     let mut lateness = Vec::new();
     let period = Duration::from_secs_f64(TICK_S);
     let t0 = Instant::now();
-    let mut deadline = t0;
+    let mut deadline = if plan.clock == CadenceClock::Frames { t0 + far } else { t0 };
     let mut k: u64 = 0;
     let mut seq = 0;
     let prelude_ticks = ((APPROACH_S + HOLD_S) / TICK_S).round() as u64;
@@ -297,8 +344,12 @@ async fn walk(
                 client.send(&ClientMsg::Command(command)).await.map_err(WalkError::Lost)?;
                 report.commands += 1;
                 k += 1;
-                deadline += period;
-                if Instant::now() > deadline + period {
+                if plan.clock == CadenceClock::Frames {
+                    deadline = Instant::now() + far;
+                } else {
+                    deadline += period;
+                }
+                if plan.clock == CadenceClock::Timer && Instant::now() > deadline + period {
                     // Too far behind: skip the missed deadlines rather than burst.
                     let behind = (Instant::now() - deadline).as_secs_f64() / TICK_S;
                     deadline += period.mul_f64(behind.floor());
@@ -312,6 +363,12 @@ async fn walk(
                 let msg = msg.map_err(WalkError::Lost)?;
                 if let Some(age) = frames.take(msg, &mut report, k >= prelude_ticks)? {
                     newest_age = age;
+                    let seq = frames.newest.as_ref().map_or(0, |f| f.seq);
+                    if plan.clock == CadenceClock::Frames && seq >= next_tick_seq {
+                        // This frame is the tick: due now. Ticks missed are skipped, not burst.
+                        deadline = Instant::now();
+                        next_tick_seq += frames_per_tick * (1 + (seq - next_tick_seq) / frames_per_tick);
+                    }
                 }
                 if report.fell {
                     break;
@@ -319,6 +376,13 @@ async fn walk(
             }
         }
     }
+    report.clock = plan.clock;
+    let mut intervals = std::mem::take(&mut frames.applied_intervals_us);
+    intervals.sort_by(f64::total_cmp);
+    report.applied_interval_p50_us = quantile(&intervals, 0.5);
+    report.applied_interval_p99_us = quantile(&intervals, 0.99);
+    report.applied_interval_max_us = intervals.last().copied().unwrap_or(0.0);
+    report.applied_late = intervals.iter().filter(|&&i| i > 1.5 * TICK_S * 1e6).count() as u64;
     lateness.sort_by(f64::total_cmp);
     report.cadence_p50_us = quantile(&lateness, 0.5);
     report.cadence_p99_us = quantile(&lateness, 0.99);

@@ -76,7 +76,7 @@ async fn the_balanced_walk_stands_ten_seconds_at_150_percent_where_playback_fall
     let gait = controller::pcpg::gait::Gait::load(&root.join("config/hoap2/gait.json"), None).expect("gait");
     let policy =
         controller::balance::policy::PolicyFile::load(&root.join("config/hoap2/balance-policy.bin")).expect("policy");
-    let plan = controller::walk::WalkPlan { speed: 1.5, seconds: 10.0, push: None };
+    let plan = controller::walk::WalkPlan { speed: 1.5, seconds: 10.0, push: None, clock: Default::default() };
     let report = controller::walk::walk_remote(&addr, None, gait, &policy, &plan, std::future::pending(), |_| {})
         .await
         .expect("the walk runs");

@@ -282,7 +282,8 @@ pub struct SensorFrame {
     pub tilt: Tilt,
     /// Normal force under each foot, `[left, right]` (N).
     pub foot_force_n: [f64; 2],
-    /// Sequence number of the newest command the loop has taken (0: none yet).
+    /// Sequence number of the newest command the loop has taken from the current controller
+    /// (0: none yet; it returns to 0 when a controller connects).
     pub last_command_seq: u64,
     /// Loop timing.
     pub health: LoopHealth,

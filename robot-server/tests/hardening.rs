@@ -249,3 +249,21 @@ async fn shutdown_tells_every_client_and_closes() {
     stopped.await.expect("shutdown");
     assert!(t.elapsed() < Duration::from_secs(2), "shutdown took {:?}", t.elapsed());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_new_controller_sees_none_of_its_predecessors_commands() {
+    let server = start(test_config()).await;
+    let mut c = armed_controller(&server).await;
+    c.send(&knee_command(500, 0.3, 8000)).await.expect("send");
+    wait_frame(&mut c, Duration::from_secs(1), |f| f.last_command_seq == 500).await;
+    c.send(&ClientMsg::Disarm).await.expect("send");
+    wait_frame(&mut c, Duration::from_secs(1), |f| f.state == ServerState::Disarmed).await;
+    drop(c);
+    let mut next = next_controller(&server).await;
+    let (msg, _) = first_non_frame(&mut next).await;
+    assert!(matches!(msg, ServerMsg::Status(_)));
+    // Its first frame already says "none of yours yet", so `last_command_seq >= 1` cannot be
+    // mistaken for its own first command.
+    let f = next_frame(&mut next).await;
+    assert_eq!(f.last_command_seq, 0);
+}

@@ -226,6 +226,8 @@ impl<B: Backend, C: Clock> RtLoop<B, C> {
             LoopRequest::Heartbeat => {}
             LoopRequest::ControllerJoined => {
                 self.supervisor.controller_joined();
+                // `last_command_seq` speaks of the current controller's commands only.
+                self.last_command_seq = 0;
                 // A new controller always gets a status, even if nothing else changed.
                 self.report_state = true;
             }
