@@ -8,6 +8,8 @@
 //!   snapshot, fall detection, pushes, perturbations from [`config::SimConfig`]).
 //! - [`playback`] plays a vendor motion at a speed factor; [`backend::SimBackend`] runs a `Sim`
 //!   on its own thread behind [`proto::backend::Backend`] for the robot-server.
+//! - [`figure`] draws the robot's collision boxes as evenly spaced snapshots (the thesis's
+//!   Fig. 4.13), from the side and the front, as SVG.
 //!
 //! Not here: control. A program steps a `Sim` directly and as fast as it can (the `sim-walk`
 //! and `sim-bench` tools here); the robot-server steps it in real time through `SimBackend`.
@@ -15,6 +17,7 @@
 pub mod backend;
 pub mod config;
 pub mod engine;
+pub mod figure;
 pub mod playback;
 pub mod sim;
 

@@ -84,6 +84,18 @@ pub fn play(
     command_period_s: f64,
     push: Option<PlannedPush>,
 ) -> WalkResult {
+    play_watched(sim, motion, speed, command_period_s, push, |_, _| {})
+}
+
+/// [`play`], calling `watch(sim, t)` after every physics step (at time `t` s, the step's end).
+pub fn play_watched(
+    sim: &mut Sim,
+    motion: &Motion,
+    speed: f64,
+    command_period_s: f64,
+    push: Option<PlannedPush>,
+    mut watch: impl FnMut(&Sim, f64),
+) -> WalkResult {
     let duration_s = motion.duration_s() / speed;
     let steps = (duration_s / sim.step_s()).round() as u64;
     let per_command = ((command_period_s / sim.step_s()).round() as u64).max(1);
@@ -104,6 +116,7 @@ pub fn play(
             pushed = true;
         }
         sim.step();
+        watch(sim, t + sim.step_s());
         counter.update(sim.foot_forces_n());
         if let Some(f) = sim.fall() {
             fell = Some(describe(f));

@@ -173,6 +173,12 @@ impl Sim {
         self.engine.body_poses()
     }
 
+    /// The robot's collision boxes where they are now, for pictures; `None` from engines that
+    /// do not expose their geometry (MuJoCo here).
+    pub fn link_boxes(&self) -> Option<Vec<crate::engine::LinkBox>> {
+        self.rapier().map(RapierEngine::link_boxes)
+    }
+
     /// Total mass of the robot (kg).
     pub fn mass_kg(&self) -> f64 {
         self.engine.mass_kg()

@@ -70,6 +70,18 @@ pub fn episode(
     k: u64,
     trace: bool,
 ) -> (EpisodeOutcome, Vec<TraceRow>) {
+    episode_watched(env, policy, plan, k, trace, |_, _| {})
+}
+
+/// [`episode`], calling `watch(env, t)` after every agent step (at time `t` s since the start).
+pub fn episode_watched(
+    env: &mut BalanceEnv,
+    policy: &BalancePolicy,
+    plan: &EvalPlan,
+    k: u64,
+    trace: bool,
+    mut watch: impl FnMut(&BalanceEnv, f64),
+) -> (EpisodeOutcome, Vec<TraceRow>) {
     let mut actor = Actor::new(policy.clone(), env.config());
     let mut rng = episode_rng(plan.seed.wrapping_add(k), 0xE7A1);
     env.record_trace(trace);
@@ -87,6 +99,7 @@ pub fn episode(
         let delta = actor.act(env.walker(), &env.sensed(), &mut rng);
         let s = env.step_feedback(delta);
         t += tick_s;
+        watch(env, t);
         if s.terminated || s.truncated {
             break;
         }

@@ -175,6 +175,18 @@ pub struct EvalArgs {
     /// Step cap per episode (default: the task's 2500).
     #[arg(long)]
     max_steps: Option<usize>,
+    /// Draw episode 0 as evenly spaced snapshots into this SVG file (rapier only).
+    #[arg(long)]
+    figure: Option<PathBuf>,
+    /// The first snapshot's time (s).
+    #[arg(long, default_value_t = 20.0)]
+    figure_from_s: f64,
+    /// Time between snapshots (s).
+    #[arg(long, default_value_t = 0.128)]
+    figure_every_s: f64,
+    /// Snapshots (a fall before the last adds one at the fall).
+    #[arg(long, default_value_t = 10)]
+    figure_frames: usize,
 }
 
 /// `balance search`.
@@ -528,6 +540,9 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     plan.gyro_noise_rad_s = a.gyro_noise;
     plan.push = (a.push_n > 0.0).then_some(PushPlan { max_force_n: a.push_n, duration_s: 0.1, window_s: (5.0, 20.0) });
     plan.speed_change = a.start_speed.map(|_| (final_speed, a.switch_at_s));
+    if let Some(out) = &a.figure {
+        draw_episode(out, &a, &gait, &sim, &task, &policy, &plan)?;
+    }
     let (report, _) = eval::evaluate(&gait, &sim, &task, &policy, &plan)?;
     let summary = EvalSummary {
         policy: if a.no_feedback { "none".into() } else { path.display().to_string() },
@@ -537,6 +552,43 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         report: &report,
     };
     println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
+/// Episode 0 of `plan`, drawn as the thesis's Fig. 4.13 draws a gait.
+fn draw_episode(
+    out: &Path,
+    a: &EvalArgs,
+    gait: &Gait,
+    sim: &SimConfig,
+    task: &TaskConfig,
+    policy: &BalancePolicy,
+    plan: &EvalPlan,
+) -> Result<()> {
+    use controller::balance::walker::TICK_S;
+    use sim_backend::figure::{SnapshotPlan, gait_svg};
+    if a.engine != EngineKind::Rapier {
+        bail!("--figure draws rapier's collision boxes; use --engine rapier");
+    }
+    if !(a.figure_every_s > 0.0 && (1..=40).contains(&a.figure_frames) && a.figure_from_s >= 0.0) {
+        bail!("--figure-every-s must be positive, --figure-frames 1..=40, --figure-from-s ≥ 0");
+    }
+    let (mut task, mut sim) = (task.clone(), sim.clone());
+    task.push = plan.push;
+    sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
+    let mut env = BalanceEnv::new(gait.clone(), sim, task)?;
+    let mut shots = SnapshotPlan::new(a.figure_from_s, a.figure_every_s, a.figure_frames);
+    let (outcome, _) = eval::episode_watched(&mut env, policy, plan, 0, false, |env, t| shots.watch(env.sim(), t));
+    let what = if a.no_feedback { "no feedback" } else { "the shipped gait and policy" };
+    let title = format!(
+        "PCPG walk at {:.0}% with {what}, rapier: {} after {:.1} s, {:.2} m",
+        env.walker().speed() * 100.0,
+        if outcome.fell { "fell" } else { "walking" },
+        outcome.steps as f64 * TICK_S * f64::from(env.config().feedback.ticks_per_step),
+        outcome.walked_m
+    );
+    std::fs::write(out, gait_svg(&shots.finish(), &title)).with_context(|| format!("writing {}", out.display()))?;
+    eprintln!("wrote {}", out.display());
     Ok(())
 }
 

@@ -2,7 +2,8 @@
 //!
 //! Runs `--runs` seeded episodes (one per core at a time). Each gets a small random lateral
 //! push: up to `--push-n` newtons for 0.1 s at a random time between 0.5 and 5 s. Prints one
-//! JSON line per run and, last, a summary.
+//! JSON line per run and, last, a summary. `--figure FILE.svg` also draws run 0 as the
+//! thesis's Fig. 4.13 draws a gait: evenly spaced snapshots, from the side and the front.
 //!
 //!     cargo run --release -p sim-backend --bin sim-walk -- --speed 1.5 --runs 20
 
@@ -15,7 +16,8 @@ use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 use sim_backend::config::{JointModel, ModelKind};
 use sim_backend::engine::EngineKind;
-use sim_backend::playback::{PlannedPush, WalkResult, play};
+use sim_backend::figure::{SnapshotPlan, gait_svg};
+use sim_backend::playback::{PlannedPush, WalkResult, play, play_watched};
 use sim_backend::{Sim, SimConfig};
 
 #[derive(Parser)]
@@ -54,6 +56,31 @@ struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Draw run 0 as evenly spaced snapshots into this SVG file (rapier only).
+    #[arg(long)]
+    figure: Option<PathBuf>,
+    /// The first snapshot's time (s).
+    #[arg(long, default_value_t = 0.0)]
+    figure_from_s: f64,
+    /// Time between snapshots (s).
+    #[arg(long, default_value_t = 0.25)]
+    figure_every_s: f64,
+    /// Snapshots (a fall before the last adds one at the fall).
+    #[arg(long, default_value_t = 8)]
+    figure_frames: usize,
+}
+
+/// Run `seed`'s push: up to `push_n` N sideways for 0.1 s, 0.5 to 5 s in.
+fn planned_push(seed: u64, push_n: f64) -> Option<PlannedPush> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (push_n > 0.0).then(|| {
+        let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        PlannedPush {
+            at_s: rng.random_range(0.5..5.0),
+            force_n: [0.0, side * rng.random_range(0.0..push_n), 0.0],
+            duration_s: 0.1,
+        }
+    })
 }
 
 #[derive(Serialize)]
@@ -102,6 +129,29 @@ fn main() -> Result<()> {
         ..SimConfig::default()
     };
     cfg.validate()?;
+    if let Some(path) = &a.figure {
+        if a.engine != EngineKind::Rapier {
+            bail!("--figure draws rapier's collision boxes; use --engine rapier");
+        }
+        if !(a.figure_every_s > 0.0 && (1..=40).contains(&a.figure_frames) && a.figure_from_s >= 0.0) {
+            bail!("--figure-every-s must be positive, --figure-frames 1..=40, --figure-from-s ≥ 0");
+        }
+        let mut sim = Sim::new(SimConfig { seed: 0, ..cfg.clone() })?;
+        let mut shots = SnapshotPlan::new(a.figure_from_s, a.figure_every_s, a.figure_frames);
+        let r =
+            play_watched(&mut sim, &motion, a.speed, 0.008, planned_push(0, a.push_n), |sim, t| shots.watch(sim, t));
+        let title = format!(
+            "Vendor walk played open loop at {:.0}%, rapier: {}",
+            a.speed * 100.0,
+            r.fell.as_deref().map_or(format!("walked {:.2} m in {:.1} s", r.walked_m, r.duration_s), |f| format!(
+                "fell after {:.2} s ({f})",
+                r.duration_s
+            ))
+        );
+        std::fs::write(path, gait_svg(&shots.finish(), &title))
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let seeds: Vec<u64> = (0..a.runs).collect();
     let mut runs: Vec<Run> = Vec::new();
@@ -113,15 +163,7 @@ fn main() -> Result<()> {
                     let (cfg, motion, push_n, speed) = (cfg.clone(), &motion, a.push_n, a.speed);
                     s.spawn(move || -> Result<Run> {
                         let mut sim = Sim::new(SimConfig { seed, ..cfg })?;
-                        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-                        let push = (push_n > 0.0).then(|| {
-                            let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
-                            PlannedPush {
-                                at_s: rng.random_range(0.5..5.0),
-                                force_n: [0.0, side * rng.random_range(0.0..push_n), 0.0],
-                                duration_s: 0.1,
-                            }
-                        });
+                        let push = planned_push(seed, push_n);
                         let result = play(&mut sim, motion, speed, 0.008, push);
                         Ok(Run { seed, push, result })
                     })

@@ -56,6 +56,17 @@ pub struct BodyPose {
     pub rotation: UnitQuaternion<f64>,
 }
 
+/// One collision box of the robot, where it is now: what a picture of the robot draws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkBox {
+    /// Half its size along its own axes (m).
+    pub half_extents_m: Vector3<f64>,
+    /// Its centre (m, world frame).
+    pub position_m: Vector3<f64>,
+    /// Its orientation.
+    pub rotation: UnitQuaternion<f64>,
+}
+
 /// One physics engine's model of the HOAP-2.
 pub trait Engine: Send + std::any::Any {
     /// Which engine this is.

@@ -49,6 +49,24 @@ fn wrap_angle(angle: f64) -> f64 {
 }
 
 impl RapierEngine {
+    /// Every box-shaped robot collider, where it is now (other shapes are left out).
+    pub fn link_boxes(&self) -> Vec<super::LinkBox> {
+        self.robot
+            .robot_colliders
+            .iter()
+            .filter_map(|(c, _)| {
+                let col = &self.state.colliders[*c];
+                let cuboid = col.shape().as_cuboid()?;
+                let pose = col.position();
+                Some(super::LinkBox {
+                    half_extents_m: to_na(cuboid.half_extents),
+                    position_m: to_na(pose.translation),
+                    rotation: to_na_rotation(pose.rotation),
+                })
+            })
+            .collect()
+    }
+
     /// Builds the robot from the MJCF text `mjcf` and the ground, as `cfg` describes them,
     /// servos at rest at zero.
     pub fn new(mjcf: &str, cfg: &SimConfig) -> Result<RapierEngine, model::ModelError> {
