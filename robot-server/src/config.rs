@@ -79,6 +79,9 @@ pub struct Config {
     /// Parameters of the simulated HOAP-2 (`sim_backend::SimConfig`).
     #[serde(default)]
     pub sim: sim_backend::SimConfig,
+    /// A recording, if any (`[record]`).
+    #[serde(default)]
+    pub record: Option<crate::record::RecordConfig>,
 }
 
 /// `[server]`: the TCP relay.
@@ -243,6 +246,12 @@ impl Config {
             return Err(invalid("server.token", format!("must be 1..={} bytes long", proto::msg::MAX_TOKEN_LEN)));
         }
         check("server.max_clients", s.max_clients, 1, 1024, "clients")?;
+        if let Some(r) = &self.record {
+            check("record.rotate_mib", r.rotate_mib, 1, 1 << 20, "MiB")?;
+            if r.path.as_os_str().is_empty() {
+                return Err(invalid("record.path", "must name a file"));
+            }
+        }
         check("server.handshake_timeout_ms", s.handshake_timeout_ms, 1, 60_000, "ms")?;
         check("server.client_write_timeout_ms", s.client_write_timeout_ms, 1, 60_000, "ms")?;
         let r = &self.rt;

@@ -6,6 +6,9 @@
 //! ([`relay`]) on tokio, outside the real-time thread, hands the controller's commands to the
 //! loop and the loop's frames to every client, through the lock-free queues in [`rt::link`].
 //!
+//! With `[record]` (or `--record FILE`), [`record`] writes the frames, commands and statuses
+//! to MCAP files from a thread of its own.
+//!
 //! Start one with [`Server::start`]; the `robot-server` binary adds the command line, logging,
 //! systemd readiness and the benchmarks in [`bench`]. The wire protocol is in the `proto` crate.
 //!
@@ -14,6 +17,7 @@
 pub mod backend;
 pub mod bench;
 pub mod config;
+pub mod record;
 pub mod relay;
 pub mod rt;
 pub mod server;

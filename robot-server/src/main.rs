@@ -27,6 +27,9 @@ struct RunArgs {
     /// Configuration file (default: the built-in config/robot-server.toml).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Record frames, commands and statuses to this MCAP file (overrides `[record] path`).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// Listen address, overriding `server.listen`.
     #[arg(long, value_name = "ADDR")]
     listen: Option<SocketAddr>,
@@ -114,6 +117,10 @@ fn load_config(args: &RunArgs) -> Result<Config> {
         Some(path) => Config::load(path)?,
         None => Config::default_config()?,
     };
+    if let Some(path) = args.record.clone() {
+        let rotate_mib = config.record.as_ref().map_or(512, |r| r.rotate_mib);
+        config.record = Some(robot_server::record::RecordConfig { path, rotate_mib });
+    }
     if let Some(listen) = args.listen {
         config.server.listen = listen;
     }

@@ -36,6 +36,9 @@ pub enum StartError {
     /// A thread could not be started.
     #[error("cannot start a server thread: {0}")]
     Thread(std::io::Error),
+    /// The recording could not be started.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
 }
 
 /// How long [`Server::shutdown`] waits for clients to take their notice and close.
@@ -50,6 +53,7 @@ pub struct Server {
     loop_thread: Option<std::thread::JoinHandle<Box<dyn Backend>>>,
     pump_thread: Option<std::thread::JoinHandle<()>>,
     accept: tokio::task::JoinHandle<()>,
+    recorder: Option<crate::record::Recorder>,
 }
 
 impl Server {
@@ -69,6 +73,10 @@ impl Server {
         let (mut loop_link, relay_link) = link(config.rt.request_queue);
         let shared = relay_link.shared.clone();
         let (frame_tx, frame_rx) = watch::channel(Bytes::new());
+        let recorder = match &config.record {
+            Some(r) => Some(crate::record::Recorder::start(r).map_err(StartError::Record)?),
+            None => None,
+        };
         let relay = Relay::new(
             config.server.clone(),
             RelayParts {
@@ -79,6 +87,7 @@ impl Server {
                 frames: frame_rx,
                 clock,
                 shared: shared.clone(),
+                recorder: recorder.as_ref().map(|r| r.tx.clone()),
             },
         );
         let pump = pump::spawn(relay_link.events, relay_link.frames, frame_tx, relay.clone(), config.rt.relay_priority)
@@ -113,6 +122,7 @@ impl Server {
             loop_thread: Some(thread.handle),
             pump_thread: Some(pump),
             accept,
+            recorder,
         })
     }
 
@@ -150,11 +160,24 @@ impl Server {
         self.shared.request_stop();
         let loop_thread = self.loop_thread.take();
         let pump_thread = self.pump_thread.take();
+        let recorder = self.recorder.take();
         tokio::task::spawn_blocking(move || {
             let backend = loop_thread.and_then(|h| h.join().ok());
             if let Some(p) = pump_thread {
                 p.thread().unpark();
                 let _ = p.join();
+            }
+            // After the pump: the last frames are in the recording.
+            if let Some(r) = recorder {
+                match r.finish() {
+                    Ok(s) => tracing::info!(
+                        "recording closed: {} records in {} file(s), {} dropped",
+                        s.written,
+                        s.files,
+                        s.dropped
+                    ),
+                    Err(e) => tracing::error!("the recording failed: {e}"),
+                }
             }
             backend
         })

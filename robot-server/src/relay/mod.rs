@@ -61,6 +61,7 @@ pub struct Relay {
     shared: Arc<Shared>,
     loop_state: Mutex<LoopState>,
     failed_handshakes: Mutex<std::collections::HashMap<std::net::IpAddr, FailedHandshakes>>,
+    recorder: Option<Arc<crate::record::RecordTx>>,
 }
 
 /// The loop's state as the relay last heard it.
@@ -96,6 +97,8 @@ pub struct RelayParts {
     pub clock: MonotonicClock,
     /// Shared counters.
     pub shared: Arc<Shared>,
+    /// Where records go, when recording.
+    pub recorder: Option<Arc<crate::record::RecordTx>>,
 }
 
 impl Relay {
@@ -117,6 +120,7 @@ impl Relay {
             shared: parts.shared,
             loop_state: Mutex::new(LoopState { state: ServerState::Calibrating, fault: None, controller: false }),
             failed_handshakes: Mutex::new(std::collections::HashMap::new()),
+            recorder: parts.recorder,
         })
     }
 
@@ -221,9 +225,18 @@ impl Relay {
         self.clients.load(Ordering::Relaxed) + usize::from(self.controller_connected())
     }
 
-    /// Sends the current status to every session.
+    /// Sends the current status to every session (and to the recording).
     fn broadcast_status(&self) {
-        self.broadcast(&ServerMsg::Status(self.status_report()), false);
+        let status = self.status_report();
+        self.record(crate::record::Record::Status(self.now_ns(), status));
+        self.broadcast(&ServerMsg::Status(status), false);
+    }
+
+    /// Offers `record` to the recording, if there is one (never waits).
+    fn record(&self, record: crate::record::Record) {
+        if let Some(r) = &self.recorder {
+            r.offer(record);
+        }
     }
 
     /// Server time (ns since start), as in frames.

@@ -55,6 +55,7 @@ pub fn spawn(
                     tracing::warn!("{dropped} loop events lost in all; state resynchronised from a frame");
                     relay.set_loop_state(frame.state, frame.fault, None);
                 }
+                relay.record(crate::record::Record::Frame(frame));
                 match frame_bytes(&ServerMsg::Frame(frame)) {
                     Ok(bytes) => {
                         frame_tx.send_replace(bytes);

@@ -321,6 +321,7 @@ impl Requests<'_> {
                 ),
                 _ => {
                     self.last_seq = Some(c.seq);
+                    self.relay.record(crate::record::Record::Command(self.relay.now_ns(), c));
                     self.queue(LoopRequest::Command(c));
                 }
             },

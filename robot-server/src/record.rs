@@ -1,0 +1,257 @@
+//! Recordings: the frames the telemetry pump publishes, the commands the relay queues, and
+//! every status, written as MCAP (JSON messages) by a thread of its own.
+//!
+//! Nothing here runs on the real-time loop: the pump and the sessions hand records over a
+//! bounded channel without waiting (a full channel drops the record and counts it), and the
+//! recorder thread encodes and writes. It finishes a chunk every second, so that a recording
+//! survives a `kill -9` up to the last second, and starts a new file when one passes
+//! `rotate_mib`: `run.mcap`, then `run-001.mcap`, `run-002.mcap`, …
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use proto::msg::{JointCommand, SensorFrame, StatusReport};
+use serde::Deserialize;
+
+/// Records the channel holds: four seconds of frames.
+const QUEUE: usize = 4096;
+/// How often a chunk is finished and flushed.
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// `[record]`: where and how to record.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordConfig {
+    /// The first file's path (`.mcap`).
+    pub path: PathBuf,
+    /// Start a new file when one passes this size (MiB).
+    #[serde(default = "default_rotate_mib")]
+    pub rotate_mib: u32,
+}
+
+fn default_rotate_mib() -> u32 {
+    512
+}
+
+/// One thing to record, with the server's time (ns since start).
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // Queued by value in a fixed channel: no allocation per record.
+pub enum Record {
+    /// A sensor frame (its own `time_ns`).
+    Frame(SensorFrame),
+    /// A command the relay queued for the loop.
+    Command(u64, JointCommand),
+    /// A status report as broadcast.
+    Status(u64, StatusReport),
+}
+
+/// What travels to the recorder thread.
+#[allow(clippy::large_enum_variant)] // As `Record`.
+enum Msg {
+    Record(Record),
+    /// Write what is queued, close the file, stop.
+    End,
+}
+
+/// Why the recorder failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be created or written.
+    #[error("recording to {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("recording to {path}: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: mcap::McapError,
+    },
+}
+
+/// What a recording holds, when it is finished.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RecordStats {
+    /// Records written.
+    pub written: u64,
+    /// Records dropped because the channel was full.
+    pub dropped: u64,
+    /// Files written.
+    pub files: u32,
+}
+
+/// The handle the pump and the sessions offer records to.
+#[derive(Debug)]
+pub struct RecordTx {
+    tx: SyncSender<Msg>,
+    dropped: AtomicU64,
+}
+
+impl std::fmt::Debug for Msg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Msg::Record(_) => "Record",
+            Msg::End => "End",
+        })
+    }
+}
+
+impl RecordTx {
+    /// Hands `record` to the recorder without waiting; a full channel drops it (counted).
+    pub fn offer(&self, record: Record) {
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(Msg::Record(record)) {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// A running recorder: its thread, and the handle to offer records to.
+pub struct Recorder {
+    /// Where records go.
+    pub tx: Arc<RecordTx>,
+    thread: JoinHandle<Result<RecordStats, RecordError>>,
+}
+
+impl Recorder {
+    /// Creates the first file and starts the recorder thread.
+    pub fn start(cfg: &RecordConfig) -> Result<Recorder, RecordError> {
+        let (tx, rx) = sync_channel(QUEUE);
+        let file = McapFile::create(cfg.path.clone())?;
+        let cfg = cfg.clone();
+        let thread = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || run(rx, file, &cfg))
+            .map_err(|source| RecordError::Io { path: PathBuf::new(), source })?;
+        Ok(Recorder { tx: Arc::new(RecordTx { tx, dropped: AtomicU64::new(0) }), thread })
+    }
+
+    /// Ends the recording: writes what is queued and closes the file. Records offered after
+    /// this are dropped. Blocks until the file is closed.
+    pub fn finish(self) -> Result<RecordStats, RecordError> {
+        // Waits for room in the queue; the thread drains it.
+        let _ = self.tx.tx.send(Msg::End);
+        let dropped = self.tx.dropped.load(Ordering::Relaxed);
+        let mut stats = self.thread.join().unwrap_or_else(|_| Ok(RecordStats::default()))?;
+        stats.dropped += dropped;
+        Ok(stats)
+    }
+}
+
+/// The path of file number `n` of a recording at `first` (0 is `first` itself).
+pub fn rotated_path(first: &Path, n: u32) -> PathBuf {
+    if n == 0 {
+        return first.to_path_buf();
+    }
+    let stem = first.file_stem().map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
+    let ext = first.extension().map_or_else(|| "mcap".into(), |e| e.to_string_lossy().into_owned());
+    first.with_file_name(format!("{stem}-{n:03}.{ext}"))
+}
+
+/// One open MCAP file with its three channels.
+struct McapFile {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: [u16; 3],
+    sequence: u32,
+    bytes: u64,
+}
+
+const TOPICS: [(&str, &str); 3] =
+    [("/frame", "hoap2.SensorFrame"), ("/command", "hoap2.JointCommand"), ("/status", "hoap2.StatusReport")];
+
+impl McapFile {
+    fn create(path: PathBuf) -> Result<McapFile, RecordError> {
+        let io = |source| RecordError::Io { path: path.clone(), source };
+        let file = File::create(&path).map_err(io)?;
+        let mcap_err = |source| RecordError::Mcap { path: path.clone(), source };
+        let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
+        let mut channels = [0u16; 3];
+        for (c, (topic, schema)) in channels.iter_mut().zip(TOPICS) {
+            let schema_id = writer.add_schema(schema, "jsonschema", br#"{"type":"object"}"#).map_err(mcap_err)?;
+            *c = writer.add_channel(schema_id, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
+        }
+        Ok(McapFile { path, writer, channels, sequence: 0, bytes: 0 })
+    }
+
+    fn write(&mut self, record: &Record) -> Result<(), RecordError> {
+        let (channel, time_ns, json) = match record {
+            Record::Frame(f) => (0, f.time_ns, serde_json::to_vec(f)),
+            Record::Command(t, c) => (1, *t, serde_json::to_vec(c)),
+            Record::Status(t, s) => (2, *t, serde_json::to_vec(s)),
+        };
+        // The messages are plain numbers and arrays: encoding cannot fail; skip one if it does.
+        let Ok(json) = json else { return Ok(()) };
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: self.sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.bytes += json.len() as u64 + 32;
+        self.writer
+            .write_to_known_channel(&header, &json)
+            .map_err(|source| RecordError::Mcap { path: self.path.clone(), source })
+    }
+
+    fn flush(&mut self) -> Result<(), RecordError> {
+        self.writer.flush().map_err(|source| RecordError::Mcap { path: self.path.clone(), source })
+    }
+
+    fn finish(mut self) -> Result<(), RecordError> {
+        self.writer.finish().map_err(|source| RecordError::Mcap { path: self.path.clone(), source })?;
+        Ok(())
+    }
+}
+
+fn run(rx: Receiver<Msg>, mut file: McapFile, cfg: &RecordConfig) -> Result<RecordStats, RecordError> {
+    let mut stats = RecordStats { files: 1, ..RecordStats::default() };
+    let rotate_bytes = u64::from(cfg.rotate_mib.max(1)) << 20;
+    let mut flushed = Instant::now();
+    loop {
+        match rx.recv_timeout(FLUSH_EVERY) {
+            Ok(Msg::Record(record)) => {
+                file.write(&record)?;
+                stats.written += 1;
+            }
+            Ok(Msg::End) | Err(RecvTimeoutError::Disconnected) => break,
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if file.bytes >= rotate_bytes {
+            let next = McapFile::create(rotated_path(&cfg.path, stats.files))?;
+            std::mem::replace(&mut file, next).finish()?;
+            stats.files += 1;
+        } else if flushed.elapsed() >= FLUSH_EVERY {
+            file.flush()?;
+            flushed = Instant::now();
+        }
+    }
+    file.finish()?;
+    Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rotated_path;
+    use std::path::Path;
+
+    #[test]
+    fn rotated_files_are_numbered_beside_the_first() {
+        assert_eq!(rotated_path(Path::new("/r/run.mcap"), 0), Path::new("/r/run.mcap"));
+        assert_eq!(rotated_path(Path::new("/r/run.mcap"), 2), Path::new("/r/run-002.mcap"));
+    }
+}

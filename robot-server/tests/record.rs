@@ -1,0 +1,86 @@
+//! A recording read back: its channels, every command, the frames in order with the server's
+//! timestamps, the statuses, and rotation into numbered files.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use common::*;
+use proto::msg::{ClientMsg, ServerState};
+use robot_server::record::{RecordConfig, rotated_path};
+
+/// (topic → [(log_time, JSON)]) of every message in the file.
+fn read(path: &std::path::Path) -> BTreeMap<String, Vec<(u64, serde_json::Value)>> {
+    let bytes = std::fs::read(path).expect("the recording exists");
+    let mut topics: BTreeMap<String, Vec<(u64, serde_json::Value)>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a readable message");
+        let json = serde_json::from_slice(&m.data).expect("JSON");
+        topics.entry(m.channel.topic.clone()).or_default().push((m.log_time, json));
+    }
+    topics
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("run.mcap");
+    let mut cfg = test_config();
+    cfg.record = Some(RecordConfig { path: path.clone(), rotate_mib: 512 });
+    let server = start(cfg).await;
+    let mut c = armed_controller(&server).await;
+    for seq in 1..=40 {
+        c.send(&knee_command(seq, 0.01 * seq as f64, 8000)).await.expect("send");
+        tokio::time::sleep(Duration::from_millis(8)).await;
+    }
+    wait_frame(&mut c, Duration::from_secs(1), |f| f.last_command_seq == 40).await;
+    c.send(&ClientMsg::Disarm).await.expect("send");
+    wait_frame(&mut c, Duration::from_secs(1), |f| f.state == ServerState::Disarmed).await;
+    let cycles = server.shared().cycles();
+    drop(c);
+    server.shutdown().await;
+
+    let topics = read(&path);
+    assert_eq!(topics.keys().collect::<Vec<_>>(), ["/command", "/frame", "/status"]);
+    let commands = &topics["/command"];
+    let seqs: Vec<u64> = commands.iter().map(|(_, j)| j["seq"].as_u64().expect("seq")).collect();
+    assert_eq!(seqs, (1..=40).collect::<Vec<_>>());
+    let frames = &topics["/frame"];
+    // The pump sees (nearly) every frame; the loop ran on after `cycles` was read.
+    assert!(frames.len() as u64 >= cycles * 9 / 10, "{} frames of {cycles} cycles", frames.len());
+    for pair in frames.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert!(b.0 > a.0, "frame log times go back");
+        assert!(b.1["seq"].as_u64() > a.1["seq"].as_u64());
+        assert_eq!(b.0, b.1["time_ns"].as_u64().expect("time_ns"), "the log time is the frame's own");
+    }
+    // The commands took effect: the last frames show seq 40 applied and the knee target.
+    let last = &frames.last().expect("frames").1;
+    assert_eq!(last["last_command_seq"], 40);
+    let states: Vec<&str> = topics["/status"].iter().filter_map(|(_, j)| j["state"].as_str()).collect();
+    for want in ["Disarmed", "Armed"] {
+        assert!(states.contains(&want), "no {want} status in {states:?}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_rotates_into_numbered_files() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("run.mcap");
+    let mut cfg = test_config();
+    // 1 MiB of JSON frames (about 2.5 KiB each) is about 0.4 s.
+    cfg.record = Some(RecordConfig { path: path.clone(), rotate_mib: 1 });
+    let server = start(cfg).await;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    server.shutdown().await;
+    let files: Vec<_> = (0..10).map(|n| rotated_path(&path, n)).take_while(|p| p.exists()).collect();
+    assert!(files.len() >= 2, "{} files", files.len());
+    let mut last_seq = 0;
+    for f in &files {
+        let frames = &read(f)["/frame"];
+        let first = frames.first().expect("frames").1["seq"].as_u64().expect("seq");
+        assert!(first > last_seq, "{} starts at frame {first}, after {last_seq}", f.display());
+        last_seq = frames.last().expect("frames").1["seq"].as_u64().expect("seq");
+    }
+}
