@@ -84,3 +84,34 @@ async fn a_recording_rotates_into_numbered_files() {
         last_seq = frames.last().expect("frames").1["seq"].as_u64().expect("seq");
     }
 }
+
+#[test]
+fn a_recording_survives_kill_9_up_to_its_last_flushed_chunk() {
+    use std::process::{Command, Stdio};
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("killed.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_robot-server"))
+        .args(["--backend", "mock", "--listen", "127.0.0.1:0", "--record"])
+        .arg(&path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("robot-server starts");
+    std::thread::sleep(Duration::from_millis(3500));
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reaped");
+    let bytes = std::fs::read(&path).expect("the recording exists");
+    // No footer: read messages until the stream breaks off.
+    let mut frames = 0;
+    let mut last_time = 0;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP header") {
+        let Ok(m) = m else { break };
+        if m.channel.topic == "/frame" {
+            assert!(m.log_time > last_time);
+            last_time = m.log_time;
+            frames += 1;
+        }
+    }
+    // 3.5 s of a 1 kHz loop, flushed every second: at least the first two seconds survive.
+    assert!(frames >= 2000, "{frames} frames survived");
+}
