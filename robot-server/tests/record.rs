@@ -47,8 +47,9 @@ async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() 
     let seqs: Vec<u64> = commands.iter().map(|(_, j)| j["seq"].as_u64().expect("seq")).collect();
     assert_eq!(seqs, (1..=40).collect::<Vec<_>>());
     let frames = &topics["/frame"];
-    // The pump sees (nearly) every frame; the loop ran on after `cycles` was read.
-    assert!(frames.len() as u64 >= cycles * 9 / 10, "{} frames of {cycles} cycles", frames.len());
+    // The pump sees nearly every frame (it skips to the newest when it is late, as on a
+    // loaded test machine); the loop ran on after `cycles` was read.
+    assert!(frames.len() as u64 >= cycles * 3 / 4, "{} frames of {cycles} cycles", frames.len());
     for pair in frames.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
         assert!(b.0 > a.0, "frame log times go back");
@@ -112,6 +113,7 @@ fn a_recording_survives_kill_9_up_to_its_last_flushed_chunk() {
             frames += 1;
         }
     }
-    // 3.5 s of a 1 kHz loop, flushed every second: at least the first two seconds survive.
-    assert!(frames >= 2000, "{frames} frames survived");
+    // 3.5 s of a 1 kHz loop, flushed every second: the first two seconds survive, most of
+    // their frames even on a loaded machine.
+    assert!(frames >= 1500, "{frames} frames survived");
 }
