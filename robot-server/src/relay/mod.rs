@@ -31,8 +31,9 @@ pub struct Broadcast {
     pub bytes: Bytes,
     /// The session closes its connection after sending it (the server is stopping).
     pub last: bool,
-    /// It is a status report (the controller's session sends no frame before its first).
-    pub status: bool,
+    /// For a status report, its `controller_connected` (the controller's session sends no
+    /// frame before the first status that knows it).
+    pub status: Option<bool>,
 }
 
 /// Failed handshakes from one address within [`HANDSHAKE_WINDOW`] after which it is refused
@@ -204,7 +205,10 @@ impl Relay {
         match frame_bytes(msg) {
             // No receivers is fine: nobody is connected.
             Ok(bytes) => {
-                let status = matches!(msg, ServerMsg::Status(_));
+                let status = match msg {
+                    ServerMsg::Status(s) => Some(s.controller_connected),
+                    _ => None,
+                };
                 drop(self.events.send(Broadcast { controller_only, bytes, last: false, status }))
             }
             Err(e) => tracing::error!("cannot encode a broadcast: {e}"),
@@ -215,7 +219,7 @@ impl Relay {
     pub fn announce_shutdown(&self) {
         let msg = ServerMsg::Error(ErrorReport::new(ErrorCode::ShuttingDown, "the robot-server is stopping"));
         match frame_bytes(&msg) {
-            Ok(bytes) => drop(self.events.send(Broadcast { controller_only: false, bytes, last: true, status: false })),
+            Ok(bytes) => drop(self.events.send(Broadcast { controller_only: false, bytes, last: true, status: None })),
             Err(e) => tracing::error!("cannot encode the shutdown notice: {e}"),
         }
     }

@@ -227,16 +227,18 @@ pub async fn run(stream: TcpStream, peer: SocketAddr, relay: Arc<Relay>) {
         requests.reply(&ServerMsg::Status(relay.status_report()));
     }
     let mut writer = tokio::spawn(write_loop(w, relay.clone(), controller, direct_rx, events, write_timeout));
-    if controller {
-        // The loop reports the new controller, and the pump broadcasts the status to everyone,
-        // this session included; its writer holds frames back until that status.
-        if !push_surely(&relay, LoopRequest::ControllerJoined).await {
-            // Better a status the loop has not confirmed than a session without frames.
-            relay.broadcast_status();
-        }
+    // The loop reports the new controller, and the pump broadcasts the status to everyone,
+    // this session included; its writer holds frames back until that status. A loop that
+    // cannot take the news (its queue full for 100 ms) cannot serve this controller either.
+    let joined = !controller || push_surely(&relay, LoopRequest::ControllerJoined).await;
+    if !joined {
+        requests.error(ErrorCode::Busy, "the loop did not take the new controller; connect again");
     }
 
     let end = loop {
+        if !joined {
+            break "the loop's request queue stayed full".to_owned();
+        }
         let next = tokio::select! {
             next = reader.next() => next,
             end = &mut writer => break end.unwrap_or(WriteEnd::Done).describe(),
@@ -371,7 +373,8 @@ async fn write_loop(
     let mut frames = relay.frames.clone();
     frames.mark_unchanged();
     // Frames start after the first status: observers have it queued before the writer starts,
-    // the controller gets it from the loop once the loop knows of it.
+    // the controller gets it from the loop once the loop knows of it. Statuses from before
+    // that (a predecessor's leaving, say) are not this controller's news, and are skipped.
     let mut status_sent = !controller;
     loop {
         let bytes = tokio::select! {
@@ -394,7 +397,13 @@ async fn write_loop(
                     return WriteEnd::ShuttingDown;
                 }
                 Ok(b) if controller || !b.controller_only => {
-                    status_sent |= b.status;
+                    if !status_sent {
+                        match b.status {
+                            Some(true) => status_sent = true,
+                            Some(false) => continue,
+                            None => {}
+                        }
+                    }
                     b.bytes
                 }
                 Ok(_) | Err(RecvError::Lagged(_)) => continue,
