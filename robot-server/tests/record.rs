@@ -22,13 +22,18 @@ fn read(path: &std::path::Path) -> BTreeMap<String, Vec<(u64, serde_json::Value)
     topics
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() {
+/// A test server recording to `run.mcap` in a fresh directory (kept alive by the `TempDir`).
+async fn recording_server(rotate_mib: u32) -> (tempfile::TempDir, std::path::PathBuf, robot_server::Server) {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("run.mcap");
     let mut cfg = test_config();
-    cfg.record = Some(RecordConfig { path: path.clone(), rotate_mib: 512 });
-    let server = start(cfg).await;
+    cfg.record = Some(RecordConfig { path: path.clone(), rotate_mib });
+    (dir, path, start(cfg).await)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() {
+    let (_dir, path, server) = recording_server(512).await;
     let mut c = armed_controller(&server).await;
     for seq in 1..=40 {
         c.send(&knee_command(seq, 0.01 * seq as f64, 8000)).await.expect("send");
@@ -67,12 +72,8 @@ async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() 
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_recording_rotates_into_numbered_files() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let path = dir.path().join("run.mcap");
-    let mut cfg = test_config();
     // 1 MiB of JSON frames (about 2.5 KiB each) is about 0.4 s.
-    cfg.record = Some(RecordConfig { path: path.clone(), rotate_mib: 1 });
-    let server = start(cfg).await;
+    let (_dir, path, server) = recording_server(1).await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     server.shutdown().await;
     let files: Vec<_> = (0..10).map(|n| rotated_path(&path, n)).take_while(|p| p.exists()).collect();

@@ -146,33 +146,23 @@ pub fn fig_4_10(trace: &[TraceRow], model: Option<&Regression>) -> [Chart; 2] {
             series("linear model", pts.collect(), true)
         })
     };
-    let tilt = Chart {
-        title: "Feedback against lateral tilt (Fig. 4.10, left)".into(),
-        x_label: "estimated lateral tilt (rad)".into(),
+    let against = |title: &str, x_label: &str, x: fn(&TraceRow) -> f64| Chart {
+        title: title.into(),
+        x_label: x_label.into(),
         y_label: "feedback F".into(),
-        series: std::iter::once(series(
-            "learnt feedback",
-            trace.iter().map(|r| (r.tilt_rad, r.feedback)).collect(),
-            true,
-        ))
-        .chain(fit(|r| r.tilt_rad))
-        .collect(),
+        series: std::iter::once(series("learnt feedback", trace.iter().map(|r| (x(r), r.feedback)).collect(), true))
+            .chain(fit(x))
+            .collect(),
         markers: Vec::new(),
     };
-    let vel = Chart {
-        title: "Feedback against lateral velocity (Fig. 4.10, right)".into(),
-        x_label: "lateral velocity of the upper body (m/s)".into(),
-        y_label: "feedback F".into(),
-        series: std::iter::once(series(
-            "learnt feedback",
-            trace.iter().map(|r| (r.lateral_velocity_m_s, r.feedback)).collect(),
-            true,
-        ))
-        .chain(fit(|r| r.lateral_velocity_m_s))
-        .collect(),
-        markers: Vec::new(),
-    };
-    [tilt, vel]
+    [
+        against("Feedback against lateral tilt (Fig. 4.10, left)", "estimated lateral tilt (rad)", |r| r.tilt_rad),
+        against(
+            "Feedback against lateral velocity (Fig. 4.10, right)",
+            "lateral velocity of the upper body (m/s)",
+            |r| r.lateral_velocity_m_s,
+        ),
+    ]
 }
 
 /// Fig. 4.11: the feedback, the tilt and the lateral velocity over time.
