@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "clients" / "python"))
 
 from robot_client import wire  # noqa: E402
-from robot_client.connection import Closed  # noqa: E402
+from robot_client.connection import Closed, read_message  # noqa: E402
 from robot_client.joints import clamped  # noqa: E402
 from robot_client.local import LocalServer  # noqa: E402
 from robot_client.wire import ErrorCode, Fault, Frame, RejectReason, Role, ServerState, Status  # noqa: E402
@@ -43,24 +43,6 @@ def report(name, ok, **figures):
     print(json.dumps({"test": name, "ok": bool(ok), **figures}), flush=True)
     if not ok:
         FAILED.append(name)
-
-
-def read_frame(sock):
-    """One whole message from a raw socket (None if it closed)."""
-    head = b""
-    while len(head) < 2:
-        chunk = sock.recv(2 - len(head))
-        if not chunk:
-            return None
-        head += chunk
-    (n,) = struct.unpack(">H", head)
-    body = b""
-    while len(body) < n:
-        chunk = sock.recv(n - len(body))
-        if not chunk:
-            return None
-        body += chunk
-    return wire.decode_server(body)
 
 
 class GapCounter(threading.Thread):
@@ -137,7 +119,7 @@ def test_flood(args):
             s = socket.create_connection(("127.0.0.1", server.port))
             s.sendall(wire.encode(wire.Hello(Role.OBSERVER)))
             s.settimeout(5)
-            m = read_frame(s)
+            m = read_message(s)
             if isinstance(m, wire.Welcome):
                 accepted += 1
                 discarder.add(s)

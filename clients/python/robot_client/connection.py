@@ -72,6 +72,22 @@ class FrameAge:
         return (sample - self.offset_ns) / 1e9
 
 
+def read_message(sock):
+    """One whole server message from a plain blocking socket (None if it closed first): for
+    tests and tools that speak the protocol without a `Connection`."""
+    data = b""
+    for need in (2, None):
+        if need is None:
+            (need,) = struct.unpack(">H", data)
+            data = b""
+        while len(data) < need:
+            chunk = sock.recv(need - len(data))
+            if not chunk:
+                return None
+            data += chunk
+    return wire.decode_server(data)
+
+
 class Connection:
     """An accepted connection. Use `Connection.open`."""
 

@@ -16,6 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from robot_client import Closed, Refused, joints, wire  # noqa: E402
+from robot_client.connection import read_message  # noqa: E402
 from robot_client.local import LocalServer  # noqa: E402
 from robot_client.wire import ErrorCode, Fault, Frame, RejectReason, Role, ServerState, Status  # noqa: E402
 
@@ -49,24 +50,13 @@ def raw_frames(sock, timeout_s=2.0):
     return msgs
 
 
-def recv_exactly(sock, n):
-    data = b""
-    while len(data) < n:
-        chunk = sock.recv(n - len(data))
-        if not chunk:
-            raise ConnectionError("closed")
-        data += chunk
-    return data
-
-
 def raw_controller(server):
     deadline = time.monotonic() + 2
     while True:
         s = socket.create_connection(("127.0.0.1", server.port))
         s.sendall(wire.encode(wire.Hello(Role.CONTROLLER)))
         s.settimeout(2.0)
-        (n,) = struct.unpack(">H", recv_exactly(s, 2))
-        if isinstance(wire.decode_server(recv_exactly(s, n)), wire.Welcome):
+        if isinstance(read_message(s), wire.Welcome):
             return s
         s.close()
         if time.monotonic() > deadline:
