@@ -161,9 +161,10 @@ async fn fresh_frame(
     client: &mut Client,
     frames: &mut Frames,
     report: &mut WalkReport,
-    walking: bool,
     mut age: Duration,
 ) -> Result<Duration, WalkError> {
+    // Agent steps come only once the gait walks: a fall counts.
+    let walking = true;
     let drained = client.drain().map_err(WalkError::Lost)?;
     for msg in drained.other {
         frames.take(msg, report, walking)?;
@@ -311,7 +312,7 @@ async fn walk(
                     if g.is_multiple_of(ticks_per_step) {
                         // Act on the present: read what queued while this task was busy,
                         // and if even the newest frame is old, wait (briefly) for a fresh one.
-                        newest_age = fresh_frame(client, &mut frames, &mut report, true, newest_age).await?;
+                        newest_age = fresh_frame(client, &mut frames, &mut report, newest_age).await?;
                         if report.fell {
                             break;
                         }

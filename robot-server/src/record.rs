@@ -131,11 +131,12 @@ impl Recorder {
     pub fn start(cfg: &RecordConfig) -> Result<Recorder, RecordError> {
         let (tx, rx) = sync_channel(QUEUE);
         let file = McapFile::create(cfg.path.clone())?;
+        let path = cfg.path.clone();
         let cfg = cfg.clone();
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || run(rx, file, &cfg))
-            .map_err(|source| RecordError::Io { path: PathBuf::new(), source })?;
+            .map_err(|source| RecordError::Io { path, source })?;
         Ok(Recorder { tx: Arc::new(RecordTx { tx, dropped: AtomicU64::new(0) }), thread })
     }
 
