@@ -212,16 +212,31 @@ async fn a_controller_that_stalls_200_ms_then_drains_acts_on_a_fresh_frame() {
     let oldest_kept = drained.newest.map(|f| ages.observe(f.time_ns)).expect("frames queued");
     // The buffers hold tens of frames, not hundreds; each may be up to 200 ms old.
     assert!((5..100).contains(&queued), "{queued} frames queued during a 200 ms pause");
-    // The newest queued may still be old; the next frames are the server's newest.
+    // The newest queued may still be old, and the server's send buffer may still hold a few
+    // more; behind them come the server's newest frames, never a backlog. The deadline is far
+    // above the few milliseconds this takes on an idle machine (`reliability.py stall`: 0.69 ms
+    // median), because CI runs this debug build beside the other tests on two cores.
     let mut age = oldest_kept;
-    let deadline = Instant::now() + Duration::from_millis(20);
+    let mut stale_after_drain = 0;
+    let t_drained = Instant::now();
+    let deadline = t_drained + Duration::from_millis(300);
     while age > Duration::from_millis(10) && Instant::now() < deadline {
         if let Ok(Ok(ServerMsg::Frame(f))) = tokio::time::timeout_at(deadline.into(), c.recv()).await {
             age = ages.observe(f.time_ns);
+            stale_after_drain += usize::from(age > Duration::from_millis(100));
         }
     }
     assert!(age <= Duration::from_millis(10), "after the pause the freshest frame is {age:?} old");
-    eprintln!("stall 200 ms: {queued} frames queued, newest queued {oldest_kept:?} old, then {age:?}");
+    // Frames from the pause's first half can only come from the kernels' buffers, the client's
+    // (drained) and the server's (arriving after the drain): together tens of frames. A queue in
+    // the server would bring the whole pause, 200.
+    let stale = queued + stale_after_drain;
+    assert!(stale < 100, "{queued} frames drained and {stale_after_drain} more stale after the drain");
+    eprintln!(
+        "stall 200 ms: {queued} frames queued, newest queued {oldest_kept:?} old, \
+         {stale_after_drain} stale after the drain, fresh ({age:?}) after {:?}",
+        t_drained.elapsed()
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
