@@ -9,7 +9,7 @@
 //! [`Sim::fall`]. Everything random comes from one seeded generator: the same seed and the same
 //! commands give bit-identical runs.
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use proto::backend::SensorSample;
 use proto::msg::GroundTruth;
 use proto::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
@@ -81,6 +81,10 @@ pub struct Sim {
     imu_velocity: Vector3<f64>,
     imu_accel_world: Vector3<f64>,
     start_imu_velocity: Vector3<f64>,
+    /// The torso's orientation after the last step, and its rate over that step (body frame).
+    imu_rotation: UnitQuaternion<f64>,
+    imu_rate_body: Vector3<f64>,
+    start_imu_rate_body: Vector3<f64>,
     push: Option<([f64; 3], f64)>,
     rng: ChaCha8Rng,
     start_position: [f64; 3],
@@ -138,15 +142,20 @@ impl Sim {
             imu_velocity: Vector3::zeros(),
             imu_accel_world: Vector3::zeros(),
             start_imu_velocity: Vector3::zeros(),
+            imu_rotation: UnitQuaternion::identity(),
+            imu_rate_body: Vector3::zeros(),
+            start_imu_rate_body: Vector3::zeros(),
             push: None,
             start_position: [0.0; 3],
         };
+        sim.imu_rotation = sim.engine.torso().rotation;
         let settle_steps = (sim.cfg.settle_s / sim.cfg.step_s()).round() as usize;
         for _ in 0..settle_steps {
             sim.step();
         }
         sim.engine.save_start();
         sim.start_imu_velocity = sim.imu_velocity;
+        sim.start_imu_rate_body = sim.imu_rate_body;
         let p = sim.engine.torso().position_m;
         sim.start_position = [p.x, p.y, p.z];
         sim.time_s = 0.0;
@@ -207,6 +216,8 @@ impl Sim {
         self.engine.set_setpoints(&self.setpoints);
         self.imu_velocity = self.start_imu_velocity;
         self.imu_accel_world = Vector3::zeros();
+        self.imu_rotation = self.engine.torso().rotation;
+        self.imu_rate_body = self.start_imu_rate_body;
         self.push = None;
         self.time_s = 0.0;
     }
@@ -257,9 +268,15 @@ impl Sim {
             None => {}
         }
         self.engine.step();
-        let v = self.engine.torso().velocity_m_s;
+        let torso = self.engine.torso();
+        let v = torso.velocity_m_s;
         self.imu_accel_world = (v - self.imu_velocity) / self.engine.step_s();
         self.imu_velocity = v;
+        // The gyro's rate is the rotation the torso made over the step, not the engine's
+        // angular velocity: rapier corrects contact penetration on positions, so its angular
+        // velocity does not integrate to its orientation (docs/decisions.md §44).
+        self.imu_rate_body = (self.imu_rotation.inverse() * torso.rotation).scaled_axis() / self.engine.step_s();
+        self.imu_rotation = torso.rotation;
         self.time_s += self.cfg.step_s();
     }
 
@@ -282,7 +299,7 @@ impl Sim {
         }
         let torso = self.engine.torso();
         let inv = torso.rotation.inverse();
-        let gyro = inv * torso.angular_velocity_rad_s;
+        let gyro = self.imu_rate_body;
         let specific = self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2);
         let accel = inv * specific;
         let imu = self.cfg.imu;

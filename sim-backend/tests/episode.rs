@@ -170,3 +170,35 @@ fn perturbations_change_what_the_feet_carry() {
         assert!((total - 7.1599 * g * roll.cos()).abs() < 0.02 * 7.16 * g, "{total} N");
     }
 }
+
+#[test]
+fn the_gyro_integrates_to_the_torsos_orientation_through_a_walk() {
+    // A perfect gyro (no bias, no noise), integrated from the start of a 20 s vendor walk, must
+    // give the orientation the engine reports: the gyro is the rotation the torso made. rapier's
+    // angular velocity is not (it corrects contacts on positions): reading it as the gyro left
+    // this estimate 0.087 rad off within these 20 s.
+    use nalgebra::UnitQuaternion;
+    use proto::tilt::{TiltEstimator, TiltFilter};
+    let mut sim = Sim::new(SimConfig::default()).expect("builds");
+    let motion = vendor_walk();
+    let start = {
+        let [r, p, y] = sim.truth().roll_pitch_yaw_rad;
+        UnitQuaternion::from_euler_angles(r, p, y)
+    };
+    let mut tilt = TiltEstimator::new(TiltFilter::Gyro, [0.0; 3]);
+    let mut s = SensorSample::default();
+    let mut worst = 0.0_f64;
+    for k in 0..20_000 {
+        if k % 8 == 0 {
+            sim.set_targets(&motion.sample(f64::from(k) * 0.001));
+        }
+        sim.step();
+        sim.sense(&mut s);
+        let est = tilt.update(s.gyro_rad_s, s.accel_m_s2, sim.step_s());
+        let [r, p, y] = sim.truth().roll_pitch_yaw_rad;
+        let (roll, pitch, _) = (start.inverse() * UnitQuaternion::from_euler_angles(r, p, y)).euler_angles();
+        worst = worst.max((est.roll_rad - roll).abs()).max((est.pitch_rad - pitch).abs());
+    }
+    assert!(sim.fall().is_none());
+    assert!(worst < 1e-3, "the integrated gyro strayed {worst} rad from the torso's orientation");
+}

@@ -79,6 +79,9 @@ pub struct TaskConfig {
     pub calibration_s: f64,
     /// A random lateral push per episode, if any.
     pub push: Option<PushPlan>,
+    /// How the agent's tilt is estimated: `None` integrates the gyro alone (the thesis), a time
+    /// constant (s) corrects it towards the accelerometer (`proto::tilt::TiltFilter`).
+    pub tilt_time_constant_s: Option<f64>,
 }
 
 impl TaskConfig {
@@ -106,6 +109,7 @@ impl TaskConfig {
             max_steps: 2500,
             calibration_s: 0.2,
             push: None,
+            tilt_time_constant_s: None,
         }
     }
 
@@ -136,6 +140,15 @@ impl TaskConfig {
             max_steps: 2500,
             calibration_s: 0.2,
             push: None,
+            tilt_time_constant_s: None,
+        }
+    }
+
+    /// The tilt estimator's filter.
+    pub fn tilt_filter(&self) -> TiltFilter {
+        match self.tilt_time_constant_s {
+            None => TiltFilter::Gyro,
+            Some(time_constant_s) => TiltFilter::Complementary { time_constant_s },
         }
     }
 
@@ -211,7 +224,7 @@ impl BalanceEnv {
         let start = *sim.start_pose();
         Ok(BalanceEnv {
             interp: Interpolator::new(&start, sim.step_s()),
-            tilt: TiltEstimator::new(TiltFilter::Gyro, [0.0; 3]),
+            tilt: TiltEstimator::new(cfg.tilt_filter(), [0.0; 3]),
             sample: SensorSample::default(),
             sim,
             walker,
@@ -356,7 +369,7 @@ impl Environment for BalanceEnv {
             self.sim.sense(&mut self.sample);
             calibrator.add(self.sample.gyro_rad_s);
         }
-        self.tilt = TiltEstimator::new(TiltFilter::Gyro, calibrator.mean());
+        self.tilt = TiltEstimator::new(self.cfg.tilt_filter(), calibrator.mean());
         self.steps = 0;
         self.time_s = 0.0;
         self.fell = false;

@@ -25,7 +25,7 @@ use crate::rl::policy::greedy;
 
 const MAGIC: &[u8; 8] = b"HOAP2BAL";
 /// The policy file format version this build reads and writes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// A feedback linear in the sensed state: `F = bias + Σ coefficient · value`, absolute (the
 /// feedback is set to it at every agent step) or, if `relative`, the change of the feedback at
@@ -161,6 +161,7 @@ impl PolicyFile {
         if actions == 0 {
             return Err("the task has no actions".into());
         }
+        self.task.tilt_filter().validate().map_err(|why| format!("the task's tilt filter: {why}"))?;
         match &self.policy {
             BalancePolicy::Sarsa(s) if s.weights.len() != s.features.len() * actions => {
                 Err(format!("{} weights for {} features and {actions} actions", s.weights.len(), s.features.len()))

@@ -207,6 +207,13 @@ pub struct SearchArgs {
     /// Step cap per episode (470 = 30 s).
     #[arg(long, default_value_t = 470)]
     max_steps: usize,
+    /// Correct the tilt towards the accelerometer with this time constant (s); without it the
+    /// gyro alone is integrated, as in the thesis.
+    #[arg(long)]
+    tilt_time_constant_s: Option<f64>,
+    /// Largest lateral push per episode (N), at a random time between 5 and 20 s; 0 for none.
+    #[arg(long, default_value_t = 0.0)]
+    push_n: f64,
 }
 
 fn load_gait(path: &Path) -> Result<Gait> {
@@ -597,10 +604,18 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
     let gait = load_gait(&a.gait)?;
     let mut task = TaskConfig::project(StateKind::Three);
     task.max_steps = a.max_steps;
+    task.tilt_time_constant_s = a.tilt_time_constant_s;
+    if let Err(why) = task.tilt_filter().validate() {
+        bail!("--tilt-time-constant-s: {why}");
+    }
     let sim = sim_config(a.engine, 1.0);
+    if !(0.0..=100.0).contains(&a.push_n) {
+        bail!("--push-n must be in [0, 100] N, got {}", a.push_n);
+    }
+    let push = (a.push_n > 0.0).then_some(PushPlan { max_force_n: a.push_n, duration_s: 0.1, window_s: (5.0, 20.0) });
     let mut grid = Vec::new();
-    for bias in [-0.6, -0.5, -0.4, -0.3, 0.0] {
-        for tilt in [-2.0, 0.0, 1.0, 2.0, 3.0] {
+    for bias in [-0.7, -0.6, -0.5, -0.4, -0.3, 0.0] {
+        for tilt in [-6.0, -3.0, -1.5, 0.0, 1.5, 3.0, 6.0] {
             for tilt_rate in [-0.15, 0.0, 0.15, 0.3] {
                 grid.push(LinearPolicy { bias, tilt, tilt_rate, ..LinearPolicy::default() });
             }
@@ -611,7 +626,7 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
     let mut scored: Vec<(f64, LinearPolicy)> = grid
         .par_iter()
         .map(|l| {
-            let plan = EvalPlan { push: None, ..EvalPlan::standard(a.episodes, 1000) };
+            let plan = EvalPlan { push, ..EvalPlan::standard(a.episodes, 1000) };
             let mean = eval::evaluate(&gait, &sim, &task, &BalancePolicy::Linear(l.clone()), &plan)
                 .map(|(r, _)| r.mean_steps)
                 .unwrap_or(0.0);
@@ -627,11 +642,17 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     task.max_steps = 2500;
-    let made_by = format!(
+    let mut made_by = format!(
         "controller balance search --engine {:?} --episodes {} --max-steps {}",
         a.engine, a.episodes, a.max_steps
     )
     .to_lowercase();
+    if let Some(t) = a.tilt_time_constant_s {
+        made_by += &format!(" --tilt-time-constant-s {t}");
+    }
+    if a.push_n > 0.0 {
+        made_by += &format!(" --push-n {}", a.push_n);
+    }
     PolicyFile { task, policy: BalancePolicy::Linear(best.clone()), made_by }.save(&a.out)?;
     #[derive(Serialize)]
     struct SearchSummary {
