@@ -614,8 +614,8 @@ fn search_cmd(a: SearchArgs) -> Result<()> {
     }
     let push = (a.push_n > 0.0).then_some(PushPlan { max_force_n: a.push_n, duration_s: 0.1, window_s: (5.0, 20.0) });
     let mut grid = Vec::new();
-    for bias in [-0.7, -0.6, -0.5, -0.4, -0.3, 0.0] {
-        for tilt in [-6.0, -3.0, -1.5, 0.0, 1.5, 3.0, 6.0] {
+    for bias in [-0.6, -0.5, -0.4, -0.3, 0.0] {
+        for tilt in [-2.0, 0.0, 1.0, 2.0, 3.0] {
             for tilt_rate in [-0.15, 0.0, 0.15, 0.3] {
                 grid.push(LinearPolicy { bias, tilt, tilt_rate, ..LinearPolicy::default() });
             }

@@ -2,7 +2,7 @@
 //!
 //! The mock backend stands still for the calibration second, then sways in roll. Three
 //! estimators see the same samples at 1 kHz:
-//! - `gyro_float_mean`: Euler integration after subtracting the floating-point mean bias (the
+//! - `gyro_float_mean`: gyro integration after subtracting the floating-point mean bias (the
 //!   thesis's fix, and this server's `kind = "gyro"`);
 //! - `gyro_integer_mean`: the same with the bias taken as a truncated integer mean of the
 //!   gyro's counts (the bug the thesis found, §4.1.1), for comparison only;
