@@ -10,6 +10,8 @@
 //!   on its own thread behind [`proto::backend::Backend`] for the robot-server.
 //! - [`figure`] draws the robot's collision boxes as evenly spaced snapshots (the thesis's
 //!   Fig. 4.13), from the side and the front, as SVG.
+//! - [`kinematics`] places the model's bodies and boxes from joint angles and the torso's pose,
+//!   for a robot whose body poses nobody measures.
 //!
 //! Not here: control. A program steps a `Sim` directly and as fast as it can (the `sim-walk`
 //! and `sim-bench` tools here); the robot-server steps it in real time through `SimBackend`.
@@ -18,6 +20,7 @@ pub mod backend;
 pub mod config;
 pub mod engine;
 pub mod figure;
+pub mod kinematics;
 pub mod playback;
 pub mod sim;
 
