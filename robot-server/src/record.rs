@@ -6,6 +6,12 @@
 //! recorder thread encodes and writes. It finishes a chunk every second, so that a recording
 //! survives a `kill -9` up to the last second, and starts a new file when one passes
 //! `rotate_mib`: `run.mcap`, then `run-001.mcap`, `run-002.mcap`, …
+//!
+//! Besides the protocol's own messages, `/robot` holds the robot in 3D at 25 Hz of frame time:
+//! its collision boxes as a `foxglove.SceneUpdate`, which Foxglove's 3D panel draws. They are
+//! placed by forward kinematics ([`sim_backend::kinematics`]) from the frame's joint angles and
+//! the torso's pose: the simulation's true pose when the frame carries it, otherwise the server's
+//! tilt estimate with the lowest sole on the ground, so that the real robot shows too.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -19,6 +25,7 @@ use std::time::{Duration, Instant};
 
 use proto::msg::{JointCommand, SensorFrame, StatusReport};
 use serde::Deserialize;
+use sim_backend::kinematics::Kinematics;
 
 /// Records the channel holds: four seconds of frames.
 const QUEUE: usize = 4096;
@@ -162,17 +169,27 @@ pub fn rotated_path(first: &Path, n: u32) -> PathBuf {
     first.with_file_name(format!("{stem}-{n:03}.{ext}"))
 }
 
-/// One open MCAP file with its three channels.
+/// One open MCAP file with its four channels.
 struct McapFile {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
-    channels: [u16; 3],
+    channels: [u16; 4],
     sequence: u32,
     bytes: u64,
+    /// The frame time of the last `/robot` message (ns).
+    last_scene_ns: Option<u64>,
 }
 
-const TOPICS: [(&str, &str); 3] =
-    [("/frame", "hoap2.SensorFrame"), ("/command", "hoap2.JointCommand"), ("/status", "hoap2.StatusReport")];
+const TOPICS: [(&str, &str); 4] = [
+    ("/frame", "hoap2.SensorFrame"),
+    ("/command", "hoap2.JointCommand"),
+    ("/status", "hoap2.StatusReport"),
+    ("/robot", sim_backend::scene::SCHEMA),
+];
+/// The channel of the 3D scene in [`TOPICS`].
+const SCENE: usize = 3;
+/// Frame time between two scenes: 25 Hz.
+const SCENE_EVERY_NS: u64 = 40_000_000;
 
 impl McapFile {
     fn create(path: PathBuf) -> Result<McapFile, RecordError> {
@@ -180,15 +197,15 @@ impl McapFile {
         let file = File::create(&path).map_err(io)?;
         let mcap_err = |source| RecordError::Mcap { path: path.clone(), source };
         let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
-        let mut channels = [0u16; 3];
+        let mut channels = [0u16; 4];
         for (c, (topic, schema)) in channels.iter_mut().zip(TOPICS) {
             let schema_id = writer.add_schema(schema, "jsonschema", br#"{"type":"object"}"#).map_err(mcap_err)?;
             *c = writer.add_channel(schema_id, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
         }
-        Ok(McapFile { path, writer, channels, sequence: 0, bytes: 0 })
+        Ok(McapFile { path, writer, channels, sequence: 0, bytes: 0, last_scene_ns: None })
     }
 
-    fn write(&mut self, record: &Record) -> Result<(), RecordError> {
+    fn write(&mut self, record: &Record, kinematics: &Kinematics) -> Result<(), RecordError> {
         let (channel, time_ns, json) = match record {
             Record::Frame(f) => (0, f.time_ns, serde_json::to_vec(f)),
             Record::Command(t, c) => (1, *t, serde_json::to_vec(c)),
@@ -196,6 +213,20 @@ impl McapFile {
         };
         // The messages are plain numbers and arrays: encoding cannot fail; skip one if it does.
         let Ok(json) = json else { return Ok(()) };
+        self.message(channel, time_ns, &json)?;
+        if let Record::Frame(f) = record
+            && self.last_scene_ns.is_none_or(|t| f.time_ns >= t + SCENE_EVERY_NS)
+        {
+            self.last_scene_ns = Some(f.time_ns);
+            let scene = sim_backend::scene::frame_scene(kinematics, f);
+            if let Ok(json) = serde_json::to_vec(&scene) {
+                self.message(SCENE, f.time_ns, &json)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn message(&mut self, channel: usize, time_ns: u64, json: &[u8]) -> Result<(), RecordError> {
         self.sequence = self.sequence.wrapping_add(1);
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[channel],
@@ -205,7 +236,7 @@ impl McapFile {
         };
         self.bytes += json.len() as u64 + 32;
         self.writer
-            .write_to_known_channel(&header, &json)
+            .write_to_known_channel(&header, json)
             .map_err(|source| RecordError::Mcap { path: self.path.clone(), source })
     }
 
@@ -223,10 +254,11 @@ fn run(rx: Receiver<Msg>, mut file: McapFile, cfg: &RecordConfig) -> Result<Reco
     let mut stats = RecordStats { files: 1, ..RecordStats::default() };
     let rotate_bytes = u64::from(cfg.rotate_mib.max(1)) << 20;
     let mut flushed = Instant::now();
+    let kinematics = Kinematics::hoap2();
     loop {
         match rx.recv_timeout(FLUSH_EVERY) {
             Ok(Msg::Record(record)) => {
-                file.write(&record)?;
+                file.write(&record, &kinematics)?;
                 stats.written += 1;
             }
             Ok(Msg::End) | Err(RecvTimeoutError::Disconnected) => break,

@@ -47,7 +47,7 @@ async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() 
     server.shutdown().await;
 
     let topics = read(&path);
-    assert_eq!(topics.keys().collect::<Vec<_>>(), ["/command", "/frame", "/status"]);
+    assert_eq!(topics.keys().collect::<Vec<_>>(), ["/command", "/frame", "/robot", "/status"]);
     let commands = &topics["/command"];
     let seqs: Vec<u64> = commands.iter().map(|(_, j)| j["seq"].as_u64().expect("seq")).collect();
     assert_eq!(seqs, (1..=40).collect::<Vec<_>>());
@@ -64,6 +64,24 @@ async fn a_recording_holds_every_command_the_frames_in_order_and_the_statuses() 
     // The commands took effect: the last frames show seq 40 applied and the knee target.
     let last = &frames.last().expect("frames").1;
     assert_eq!(last["last_command_seq"], 40);
+    // The robot in 3D every 40 ms of frame time: one entity of all the model's boxes.
+    let scenes = &topics["/robot"];
+    let span_ns = frames.last().expect("frames").0 - frames[0].0;
+    let expected = span_ns / 40_000_000;
+    assert!(
+        (expected..=expected + 1).contains(&(scenes.len() as u64)),
+        "{} scenes over {span_ns} ns of frames",
+        scenes.len()
+    );
+    let boxes = sim_backend::kinematics::Kinematics::hoap2().link_boxes(&Default::default(), &Default::default()).len();
+    for pair in scenes.windows(2) {
+        assert!(pair[1].0 >= pair[0].0 + 40_000_000, "scenes closer than 40 ms");
+    }
+    for (_, scene) in scenes {
+        let entity = &scene["entities"][0];
+        assert_eq!(entity["frame_id"], "world");
+        assert_eq!(entity["cubes"].as_array().map(Vec::len), Some(boxes));
+    }
     let states: Vec<&str> = topics["/status"].iter().filter_map(|(_, j)| j["state"].as_str()).collect();
     for want in ["Disarmed", "Armed"] {
         assert!(states.contains(&want), "no {want} status in {states:?}");
