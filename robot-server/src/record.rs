@@ -7,15 +7,12 @@
 //! survives a `kill -9` up to the last second, and starts a new file when one passes
 //! `rotate_mib`: `run.mcap`, then `run-001.mcap`, `run-002.mcap`, …
 //!
-//! Besides the protocol's own messages, `/robot` holds the robot in 3D at 25 Hz of frame time:
-//! its collision boxes as a `foxglove.SceneUpdate`, which Foxglove's 3D panel draws. They are
-//! placed by forward kinematics ([`sim_backend::kinematics`]) from the frame's joint angles and
+//! The file format is [`sim_backend::recording`]'s. Besides the protocol's own messages, `/robot`
+//! holds the robot in 3D at 25 Hz of frame time: its collision boxes as a `foxglove.SceneUpdate`,
+//! which Foxglove's 3D panel draws. They are placed by forward kinematics ([`sim_backend::kinematics`]) from the frame's joint angles and
 //! the torso's pose: the simulation's true pose when the frame carries it, otherwise the server's
 //! tilt estimate with the lowest sole on the ground, so that the real robot shows too.
 
-use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -26,6 +23,7 @@ use std::time::{Duration, Instant};
 use proto::msg::{JointCommand, SensorFrame, StatusReport};
 use serde::Deserialize;
 use sim_backend::kinematics::Kinematics;
+use sim_backend::recording::McapLog;
 
 /// Records the channel holds: four seconds of frames.
 const QUEUE: usize = 4096;
@@ -67,28 +65,8 @@ enum Msg {
     End,
 }
 
-/// Why the recorder failed.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordError {
-    /// The file could not be created or written.
-    #[error("recording to {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The MCAP writer failed.
-    #[error("recording to {path}: {source}")]
-    Mcap {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        #[source]
-        source: mcap::McapError,
-    },
-}
+/// Why the recorder failed: the file could not be written.
+pub use sim_backend::recording::RecordingError as RecordError;
 
 /// What a recording holds, when it is finished.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -137,7 +115,7 @@ impl Recorder {
     /// Creates the first file and starts the recorder thread.
     pub fn start(cfg: &RecordConfig) -> Result<Recorder, RecordError> {
         let (tx, rx) = sync_channel(QUEUE);
-        let file = McapFile::create(cfg.path.clone())?;
+        let file = McapLog::create(&cfg.path)?;
         let path = cfg.path.clone();
         let cfg = cfg.clone();
         let thread = std::thread::Builder::new()
@@ -169,88 +147,21 @@ pub fn rotated_path(first: &Path, n: u32) -> PathBuf {
     first.with_file_name(format!("{stem}-{n:03}.{ext}"))
 }
 
-/// One open MCAP file with its four channels.
-struct McapFile {
-    path: PathBuf,
-    writer: mcap::Writer<BufWriter<File>>,
-    channels: [u16; 4],
-    sequence: u32,
-    bytes: u64,
-    /// The frame time of the last `/robot` message (ns).
-    last_scene_ns: Option<u64>,
-}
-
-const TOPICS: [(&str, &str); 4] = [
-    ("/frame", "hoap2.SensorFrame"),
-    ("/command", "hoap2.JointCommand"),
-    ("/status", "hoap2.StatusReport"),
-    ("/robot", sim_backend::scene::SCHEMA),
-];
-/// The channel of the 3D scene in [`TOPICS`].
-const SCENE: usize = 3;
-/// Frame time between two scenes: 25 Hz.
-const SCENE_EVERY_NS: u64 = 40_000_000;
-
-impl McapFile {
-    fn create(path: PathBuf) -> Result<McapFile, RecordError> {
-        let io = |source| RecordError::Io { path: path.clone(), source };
-        let file = File::create(&path).map_err(io)?;
-        let mcap_err = |source| RecordError::Mcap { path: path.clone(), source };
-        let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
-        let mut channels = [0u16; 4];
-        for (c, (topic, schema)) in channels.iter_mut().zip(TOPICS) {
-            let schema_id = writer.add_schema(schema, "jsonschema", br#"{"type":"object"}"#).map_err(mcap_err)?;
-            *c = writer.add_channel(schema_id, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
-        }
-        Ok(McapFile { path, writer, channels, sequence: 0, bytes: 0, last_scene_ns: None })
-    }
-
-    fn write(&mut self, record: &Record, kinematics: &Kinematics) -> Result<(), RecordError> {
-        let (channel, time_ns, json) = match record {
-            Record::Frame(f) => (0, f.time_ns, serde_json::to_vec(f)),
-            Record::Command(t, c) => (1, *t, serde_json::to_vec(c)),
-            Record::Status(t, s) => (2, *t, serde_json::to_vec(s)),
-        };
-        // The messages are plain numbers and arrays: encoding cannot fail; skip one if it does.
-        let Ok(json) = json else { return Ok(()) };
-        self.message(channel, time_ns, &json)?;
-        if let Record::Frame(f) = record
-            && self.last_scene_ns.is_none_or(|t| f.time_ns >= t + SCENE_EVERY_NS)
-        {
-            self.last_scene_ns = Some(f.time_ns);
-            let scene = sim_backend::scene::frame_scene(kinematics, f);
-            if let Ok(json) = serde_json::to_vec(&scene) {
-                self.message(SCENE, f.time_ns, &json)?;
+fn write(file: &mut McapLog, record: &Record, kinematics: &Kinematics) -> Result<(), RecordError> {
+    match record {
+        Record::Frame(f) => {
+            file.frame(f)?;
+            if file.scene_due(f.time_ns) {
+                file.scene(f.time_ns, &sim_backend::scene::frame_scene(kinematics, f))?;
             }
+            Ok(())
         }
-        Ok(())
-    }
-
-    fn message(&mut self, channel: usize, time_ns: u64, json: &[u8]) -> Result<(), RecordError> {
-        self.sequence = self.sequence.wrapping_add(1);
-        let header = mcap::records::MessageHeader {
-            channel_id: self.channels[channel],
-            sequence: self.sequence,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
-        self.bytes += json.len() as u64 + 32;
-        self.writer
-            .write_to_known_channel(&header, json)
-            .map_err(|source| RecordError::Mcap { path: self.path.clone(), source })
-    }
-
-    fn flush(&mut self) -> Result<(), RecordError> {
-        self.writer.flush().map_err(|source| RecordError::Mcap { path: self.path.clone(), source })
-    }
-
-    fn finish(mut self) -> Result<(), RecordError> {
-        self.writer.finish().map_err(|source| RecordError::Mcap { path: self.path.clone(), source })?;
-        Ok(())
+        Record::Command(t, c) => file.command(*t, c),
+        Record::Status(t, s) => file.status(*t, s),
     }
 }
 
-fn run(rx: Receiver<Msg>, mut file: McapFile, cfg: &RecordConfig) -> Result<RecordStats, RecordError> {
+fn run(rx: Receiver<Msg>, mut file: McapLog, cfg: &RecordConfig) -> Result<RecordStats, RecordError> {
     let mut stats = RecordStats { files: 1, ..RecordStats::default() };
     let rotate_bytes = u64::from(cfg.rotate_mib.max(1)) << 20;
     let mut flushed = Instant::now();
@@ -258,14 +169,14 @@ fn run(rx: Receiver<Msg>, mut file: McapFile, cfg: &RecordConfig) -> Result<Reco
     loop {
         match rx.recv_timeout(FLUSH_EVERY) {
             Ok(Msg::Record(record)) => {
-                file.write(&record, &kinematics)?;
+                write(&mut file, &record, &kinematics)?;
                 stats.written += 1;
             }
             Ok(Msg::End) | Err(RecvTimeoutError::Disconnected) => break,
             Err(RecvTimeoutError::Timeout) => {}
         }
-        if file.bytes >= rotate_bytes {
-            let next = McapFile::create(rotated_path(&cfg.path, stats.files))?;
+        if file.bytes() >= rotate_bytes {
+            let next = McapLog::create(&rotated_path(&cfg.path, stats.files))?;
             std::mem::replace(&mut file, next).finish()?;
             stats.files += 1;
         } else if flushed.elapsed() >= FLUSH_EVERY {

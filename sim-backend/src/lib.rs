@@ -11,7 +11,9 @@
 //! - [`figure`] draws the robot's collision boxes as evenly spaced snapshots (the thesis's
 //!   Fig. 4.13), from the side and the front, as SVG.
 //! - [`kinematics`] places the model's bodies and boxes from joint angles and the torso's pose,
-//!   for a robot whose body poses nobody measures; [`scene`] makes Foxglove scenes of them.
+//!   for a robot whose body poses nobody measures; [`scene`] makes Foxglove scenes of them, and
+//!   [`recording`] writes MCAP files of frames, commands, statuses and scenes (the robot-server's
+//!   format; [`recording::SimRecorder`] records a `Sim` as it runs).
 //!
 //! Not here: control. A program steps a `Sim` directly and as fast as it can (the `sim-walk`
 //! and `sim-bench` tools here); the robot-server steps it in real time through `SimBackend`.
@@ -22,6 +24,7 @@ pub mod engine;
 pub mod figure;
 pub mod kinematics;
 pub mod playback;
+pub mod recording;
 pub mod scene;
 pub mod sim;
 

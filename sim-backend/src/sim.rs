@@ -11,7 +11,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use proto::backend::SensorSample;
-use proto::msg::GroundTruth;
+use proto::msg::{GroundTruth, SensorFrame, ServerState};
 use proto::{Joint, JointAngles, MAX_VELOCITY_RAD_S};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -309,6 +309,31 @@ impl Sim {
         }
         out.foot_force_n = self.engine.foot_forces_n();
         out.truth = Some(self.truth());
+    }
+
+    /// What the robot-server would report now, with noiseless sensors: joint angles, velocities
+    /// and targets, the IMU, foot forces and the truth, stamped with the simulated time, state
+    /// `Armed`. The tilt is left upright: it is the estimator's, not the simulation's.
+    pub fn frame(&self, seq: u64) -> SensorFrame {
+        let mut f = SensorFrame {
+            seq,
+            time_ns: (self.time_s * 1e9).round() as u64,
+            state: ServerState::Armed,
+            joint_target_rad: self.targets,
+            foot_force_n: self.engine.foot_forces_n(),
+            truth: Some(self.truth()),
+            ..SensorFrame::default()
+        };
+        for j in Joint::ALL {
+            let (a, v) = self.engine.joint_state(j);
+            f.joint_angle_rad[j] = a;
+            f.joint_velocity_rad_s[j] = v;
+        }
+        let inv = self.engine.torso().rotation.inverse();
+        let accel = inv * (self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2));
+        f.gyro_rad_s = [self.imu_rate_body.x, self.imu_rate_body.y, self.imu_rate_body.z];
+        f.accel_m_s2 = [accel.x, accel.y, accel.z];
+        f
     }
 
     /// The torso's true pose and velocity, relative to where the episode started.

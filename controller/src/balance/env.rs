@@ -13,10 +13,12 @@
 use proto::JointAngles;
 use proto::backend::SensorSample;
 use proto::interp::Interpolator;
+use proto::msg::JointCommand;
 use proto::tilt::{BiasCalibrator, TiltEstimator, TiltFilter};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use sim_backend::recording::{RecordingError, SimRecorder};
 use sim_backend::{Sim, SimConfig, SimError};
 
 use super::walker::{FeedbackConfig, Pathway, Sensed, TICK_S, TICKS_PER_STEP, Walker};
@@ -193,6 +195,14 @@ pub struct BalanceEnv {
     time_s: f64,
     fell: bool,
     trace: Option<Vec<TraceRow>>,
+    recording: Option<Recording>,
+}
+
+/// An episode being recorded: the recorder, the commands sent, the first error.
+struct Recording {
+    recorder: SimRecorder,
+    commands: u64,
+    error: Option<RecordingError>,
 }
 
 /// One agent step of an episode, for the thesis's Figs 4.8–4.11.
@@ -236,7 +246,25 @@ impl BalanceEnv {
             time_s: 0.0,
             fell: false,
             trace: None,
+            recording: None,
         })
+    }
+
+    /// Records what follows into `recorder` (the frames with this task's tilt estimate, the
+    /// 8 ms commands, the scene) until [`Self::finish_recording`].
+    pub fn record_to(&mut self, recorder: SimRecorder) {
+        self.recording = Some(Recording { recorder, commands: 0, error: None });
+    }
+
+    /// Closes the recording; the frames it holds, or the first error writing it.
+    pub fn finish_recording(&mut self) -> Result<u64, RecordingError> {
+        let Some(r) = self.recording.take() else { return Ok(0) };
+        if let Some(e) = r.error {
+            return Err(e);
+        }
+        let frames = r.recorder.frames;
+        r.recorder.finish()?;
+        Ok(frames)
     }
 
     /// The task's constants.
@@ -309,6 +337,11 @@ impl BalanceEnv {
         self.sim.sense(&mut self.sample);
         self.tilt.update(self.sample.gyro_rad_s, self.sample.accel_m_s2, self.sim.step_s());
         self.time_s += self.sim.step_s();
+        if let Some(r) = &mut self.recording
+            && r.error.is_none()
+        {
+            r.error = r.recorder.watch(&self.sim, Some(self.tilt.tilt())).err();
+        }
     }
 }
 
@@ -393,6 +426,13 @@ impl BalanceEnv {
         self.walker.act(delta);
         for _ in 0..self.cfg.feedback.ticks_per_step {
             let targets: JointAngles = self.walker.tick();
+            if let Some(r) = &mut self.recording
+                && r.error.is_none()
+            {
+                r.commands += 1;
+                let command = JointCommand { seq: r.commands, horizon_us: 8000, target_rad: targets };
+                r.error = r.recorder.command(&self.sim, &command).err();
+            }
             self.interp.set_goal(&targets, self.physics_per_tick);
             for _ in 0..self.physics_per_tick {
                 self.physics_step();

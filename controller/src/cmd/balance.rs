@@ -175,6 +175,10 @@ pub struct EvalArgs {
     /// Step cap per episode (default: the task's 2500).
     #[arg(long)]
     max_steps: Option<usize>,
+    /// Record episode 0 into this MCAP file: frames every 8 ms, the commands, the robot in 3D
+    /// (open it in Foxglove).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// Draw episode 0 as evenly spaced snapshots into this SVG file (rapier only).
     #[arg(long)]
     figure: Option<PathBuf>,
@@ -550,6 +554,9 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     if let Some(out) = &a.figure {
         draw_episode(out, &a, &gait, &sim, &task, &policy, &plan)?;
     }
+    if let Some(out) = &a.record {
+        record_episode(out, &gait, &sim, &task, &policy, &plan)?;
+    }
     let (report, _) = eval::evaluate(&gait, &sim, &task, &policy, &plan)?;
     let summary = EvalSummary {
         policy: if a.no_feedback { "none".into() } else { path.display().to_string() },
@@ -596,6 +603,31 @@ fn draw_episode(
     );
     std::fs::write(out, gait_svg(&shots.finish(), &title)).with_context(|| format!("writing {}", out.display()))?;
     eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Episode 0 of `plan`, recorded as MCAP.
+fn record_episode(
+    out: &Path,
+    gait: &Gait,
+    sim: &SimConfig,
+    task: &TaskConfig,
+    policy: &BalancePolicy,
+    plan: &EvalPlan,
+) -> Result<()> {
+    let (mut task, mut sim) = (task.clone(), sim.clone());
+    task.push = plan.push;
+    sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
+    let mut env = BalanceEnv::new(gait.clone(), sim, task)?;
+    env.record_to(sim_backend::recording::SimRecorder::create(out, 8)?);
+    let (outcome, _) = eval::episode(&mut env, policy, plan, 0, false);
+    let frames = env.finish_recording()?;
+    eprintln!(
+        "recorded episode 0 ({} agent steps, {}) into {}: {frames} frames",
+        outcome.steps,
+        if outcome.fell { "fell" } else { "did not fall" },
+        out.display()
+    );
     Ok(())
 }
 

@@ -4,6 +4,7 @@
 //! push: up to `--push-n` newtons for 0.1 s at a random time between 0.5 and 5 s. Prints one
 //! JSON line per run and, last, a summary. `--figure FILE.svg` also draws run 0 as the
 //! thesis's Fig. 4.13 draws a gait: evenly spaced snapshots, from the side and the front.
+//! `--record FILE.mcap` records run 0 (frames every 8 ms and the robot in 3D) for Foxglove.
 //!
 //!     cargo run --release -p sim-backend --bin sim-walk -- --speed 1.5 --runs 20
 
@@ -18,6 +19,7 @@ use sim_backend::config::{JointModel, ModelKind};
 use sim_backend::engine::EngineKind;
 use sim_backend::figure::{SnapshotPlan, gait_svg};
 use sim_backend::playback::{PlannedPush, WalkResult, play, play_watched};
+use sim_backend::recording::SimRecorder;
 use sim_backend::{Sim, SimConfig};
 
 #[derive(Parser)]
@@ -56,6 +58,9 @@ struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Record run 0 into this MCAP file: frames every 8 ms, the robot in 3D (open it in Foxglove).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// Draw run 0 as evenly spaced snapshots into this SVG file (rapier only).
     #[arg(long)]
     figure: Option<PathBuf>,
@@ -151,6 +156,22 @@ fn main() -> Result<()> {
         std::fs::write(path, gait_svg(&shots.finish(), &title))
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
+    }
+    if let Some(path) = &a.record {
+        let mut sim = Sim::new(SimConfig { seed: 0, ..cfg.clone() })?;
+        let mut recorder = SimRecorder::create(path, 8)?;
+        let mut error = None;
+        let r = play_watched(&mut sim, &motion, a.speed, 0.008, planned_push(0, a.push_n), |sim, _| {
+            if error.is_none() {
+                error = recorder.watch(sim, None).err();
+            }
+        });
+        if let Some(e) = error {
+            return Err(e.into());
+        }
+        let frames = recorder.frames;
+        recorder.finish()?;
+        eprintln!("recorded run 0 ({:.1} s) into {}: {frames} frames", r.duration_s, path.display());
     }
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let seeds: Vec<u64> = (0..a.runs).collect();
