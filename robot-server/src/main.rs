@@ -36,6 +36,10 @@ struct RunArgs {
     /// Backend, overriding `backend.kind`.
     #[arg(long, value_enum)]
     backend: Option<BackendChoice>,
+    /// Physics engine of the simulated robot, overriding `sim.engine` (MuJoCo needs a build
+    /// with `--features mujoco`).
+    #[arg(long, value_enum)]
+    engine: Option<sim_backend::engine::EngineKind>,
 }
 
 #[derive(Subcommand)]
@@ -126,6 +130,9 @@ fn load_config(args: &RunArgs) -> Result<Config> {
     }
     if let Some(backend) = args.backend {
         config.backend.kind = backend;
+    }
+    if let Some(engine) = args.engine {
+        config.sim.engine = engine;
     }
     config.validate()?;
     Ok(config)
