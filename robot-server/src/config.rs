@@ -82,6 +82,9 @@ pub struct Config {
     /// A recording, if any (`[record]`).
     #[serde(default)]
     pub record: Option<crate::record::RecordConfig>,
+    /// The live Foxglove view, if any (`[foxglove]`).
+    #[serde(default)]
+    pub foxglove: Option<crate::live::LiveConfig>,
 }
 
 /// `[server]`: the TCP relay.

@@ -17,6 +17,7 @@
 pub mod backend;
 pub mod bench;
 pub mod config;
+pub mod live;
 pub mod record;
 pub mod relay;
 pub mod rt;

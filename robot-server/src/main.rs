@@ -30,6 +30,10 @@ struct RunArgs {
     /// Record frames, commands and statuses to this MCAP file (overrides `[record] path`).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
+    /// Serve the live Foxglove view on this address (overrides `[foxglove] listen`); open
+    /// Foxglove's "Open connection" with ws://ADDR.
+    #[arg(long, value_name = "ADDR")]
+    foxglove: Option<SocketAddr>,
     /// Listen address, overriding `server.listen`.
     #[arg(long, value_name = "ADDR")]
     listen: Option<SocketAddr>,
@@ -124,6 +128,9 @@ fn load_config(args: &RunArgs) -> Result<Config> {
     if let Some(path) = args.record.clone() {
         let rotate_mib = config.record.as_ref().map_or(512, |r| r.rotate_mib);
         config.record = Some(robot_server::record::RecordConfig { path, rotate_mib });
+    }
+    if let Some(listen) = args.foxglove {
+        config.foxglove = Some(robot_server::live::LiveConfig { listen });
     }
     if let Some(listen) = args.listen {
         config.server.listen = listen;

@@ -57,9 +57,9 @@ pub enum Record {
     Status(u64, StatusReport),
 }
 
-/// What travels to the recorder thread.
+/// What travels to the recorder thread (or the live view's).
 #[allow(clippy::large_enum_variant)] // As `Record`.
-enum Msg {
+pub(crate) enum Msg {
     Record(Record),
     /// Write what is queued, close the file, stop.
     End,
@@ -96,6 +96,22 @@ impl std::fmt::Debug for Msg {
 }
 
 impl RecordTx {
+    /// A bounded queue of [`QUEUE`] records, and the receiving end for a consumer thread.
+    pub(crate) fn queue() -> (Arc<RecordTx>, Receiver<Msg>) {
+        let (tx, rx) = sync_channel(QUEUE);
+        (Arc::new(RecordTx { tx, dropped: AtomicU64::new(0) }), rx)
+    }
+
+    /// Tells the consumer to finish (waits for room in the queue, which it drains).
+    pub(crate) fn end(&self) {
+        let _ = self.tx.send(Msg::End);
+    }
+
+    /// Records dropped so far because the queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
     /// Hands `record` to the recorder without waiting; a full channel drops it (counted).
     pub fn offer(&self, record: Record) {
         if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(Msg::Record(record)) {
@@ -114,7 +130,7 @@ pub struct Recorder {
 impl Recorder {
     /// Creates the first file and starts the recorder thread.
     pub fn start(cfg: &RecordConfig) -> Result<Recorder, RecordError> {
-        let (tx, rx) = sync_channel(QUEUE);
+        let (tx, rx) = RecordTx::queue();
         let file = McapLog::create(&cfg.path)?;
         let path = cfg.path.clone();
         let cfg = cfg.clone();
@@ -122,15 +138,14 @@ impl Recorder {
             .name("recorder".into())
             .spawn(move || run(rx, file, &cfg))
             .map_err(|source| RecordError::Io { path, source })?;
-        Ok(Recorder { tx: Arc::new(RecordTx { tx, dropped: AtomicU64::new(0) }), thread })
+        Ok(Recorder { tx, thread })
     }
 
     /// Ends the recording: writes what is queued and closes the file. Records offered after
     /// this are dropped. Blocks until the file is closed.
     pub fn finish(self) -> Result<RecordStats, RecordError> {
-        // Waits for room in the queue; the thread drains it.
-        let _ = self.tx.tx.send(Msg::End);
-        let dropped = self.tx.dropped.load(Ordering::Relaxed);
+        self.tx.end();
+        let dropped = self.tx.dropped();
         let mut stats = self.thread.join().unwrap_or_else(|_| Ok(RecordStats::default()))?;
         stats.dropped += dropped;
         Ok(stats)

@@ -39,6 +39,9 @@ pub enum StartError {
     /// The recording could not be started.
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
+    /// The live view could not be started.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
 }
 
 /// How long [`Server::shutdown`] waits for clients to take their notice and close.
@@ -54,6 +57,7 @@ pub struct Server {
     pump_thread: Option<std::thread::JoinHandle<()>>,
     accept: tokio::task::JoinHandle<()>,
     recorder: Option<crate::record::Recorder>,
+    live: Option<crate::live::Live>,
 }
 
 impl Server {
@@ -77,6 +81,11 @@ impl Server {
             Some(r) => Some(crate::record::Recorder::start(r).map_err(StartError::Record)?),
             None => None,
         };
+        let live = match &config.foxglove {
+            Some(l) => Some(crate::live::Live::start(l).await?),
+            None => None,
+        };
+        let sinks = recorder.iter().map(|r| r.tx.clone()).chain(live.iter().map(|l| l.tx.clone())).collect();
         let relay = Relay::new(
             config.server.clone(),
             RelayParts {
@@ -87,7 +96,7 @@ impl Server {
                 frames: frame_rx,
                 clock,
                 shared: shared.clone(),
-                recorder: recorder.as_ref().map(|r| r.tx.clone()),
+                sinks,
             },
         );
         let pump = pump::spawn(relay_link.events, relay_link.frames, frame_tx, relay.clone(), config.rt.relay_priority)
@@ -123,12 +132,18 @@ impl Server {
             pump_thread: Some(pump),
             accept,
             recorder,
+            live,
         })
     }
 
     /// The address the server listens on (with the real port when 0 was configured).
     pub fn local_addr(&self) -> SocketAddr {
         self.local_addr
+    }
+
+    /// The live view's port, when it runs.
+    pub fn live_port(&self) -> Option<u16> {
+        self.live.as_ref().map(crate::live::Live::port)
     }
 
     /// The loop's counters.
@@ -161,11 +176,16 @@ impl Server {
         let loop_thread = self.loop_thread.take();
         let pump_thread = self.pump_thread.take();
         let recorder = self.recorder.take();
+        let live = self.live.take();
         tokio::task::spawn_blocking(move || {
             let backend = loop_thread.and_then(|h| h.join().ok());
             if let Some(p) = pump_thread {
                 p.thread().unpark();
                 let _ = p.join();
+            }
+            if let Some(l) = live {
+                let dropped = l.finish();
+                tracing::info!("live view closed; {dropped} records dropped on the way in");
             }
             // After the pump: the last frames are in the recording.
             if let Some(r) = recorder {

@@ -62,7 +62,7 @@ pub struct Relay {
     shared: Arc<Shared>,
     loop_state: Mutex<LoopState>,
     failed_handshakes: Mutex<std::collections::HashMap<std::net::IpAddr, FailedHandshakes>>,
-    recorder: Option<Arc<crate::record::RecordTx>>,
+    sinks: Vec<Arc<crate::record::RecordTx>>,
 }
 
 /// The loop's state as the relay last heard it.
@@ -98,8 +98,8 @@ pub struct RelayParts {
     pub clock: MonotonicClock,
     /// Shared counters.
     pub shared: Arc<Shared>,
-    /// Where records go, when recording.
-    pub recorder: Option<Arc<crate::record::RecordTx>>,
+    /// Where records go: the recording and the live view, when they run.
+    pub sinks: Vec<Arc<crate::record::RecordTx>>,
 }
 
 impl Relay {
@@ -121,7 +121,7 @@ impl Relay {
             shared: parts.shared,
             loop_state: Mutex::new(LoopState { state: ServerState::Calibrating, fault: None, controller: false }),
             failed_handshakes: Mutex::new(std::collections::HashMap::new()),
-            recorder: parts.recorder,
+            sinks: parts.sinks,
         })
     }
 
@@ -236,10 +236,13 @@ impl Relay {
         self.broadcast(&ServerMsg::Status(status), false);
     }
 
-    /// Offers `record` to the recording, if there is one (never waits).
+    /// Offers `record` to the recording and the live view, those that run (never waits).
     fn record(&self, record: crate::record::Record) {
-        if let Some(r) = &self.recorder {
-            r.offer(record);
+        if let Some((last, others)) = self.sinks.split_last() {
+            for s in others {
+                s.offer(record.clone());
+            }
+            last.offer(record);
         }
     }
 
