@@ -94,7 +94,9 @@ async fn a_viewer_subscribes_and_receives_frames_and_the_robot_and_a_stalled_one
     assert_eq!(cubes, boxes, "boxes in the scene");
     // The loop kept its 1 kHz with a viewer that reads nothing.
     assert!(cycles + 50 >= elapsed_ms, "{cycles} cycles in {elapsed_ms} ms");
-    eprintln!("live view: {frames} frames, {scenes} scenes of {cubes} boxes in 2 s; {cycles} cycles in {elapsed_ms} ms");
+    eprintln!(
+        "live view: {frames} frames, {scenes} scenes of {cubes} boxes in 2 s; {cycles} cycles in {elapsed_ms} ms"
+    );
     drop(stalled);
     server.shutdown().await;
 }

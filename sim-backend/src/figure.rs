@@ -54,10 +54,25 @@ impl SnapshotPlan {
 
     /// Sees the simulation at time `t_s`; takes a snapshot when one is due.
     pub fn watch(&mut self, sim: &crate::Sim, t_s: f64) {
-        if self.taken.len() >= self.frames || t_s + 1e-9 < self.from_s {
+        if self.wants(t_s)
+            && let Some(boxes) = sim.link_boxes()
+        {
+            self.see(t_s, boxes);
+        }
+    }
+
+    /// Whether a moment at `t_s` can still matter (before that, or after the last snapshot,
+    /// nothing is kept).
+    pub fn wants(&self, t_s: f64) -> bool {
+        self.taken.len() < self.frames && t_s + 1e-9 >= self.from_s
+    }
+
+    /// Sees the robot's `boxes` at time `t_s` (from a simulation or a recording); takes a
+    /// snapshot when one is due.
+    pub fn see(&mut self, t_s: f64, boxes: Vec<LinkBox>) {
+        if !self.wants(t_s) {
             return;
         }
-        let Some(boxes) = sim.link_boxes() else { return };
         let snap = Snapshot::new(t_s, boxes);
         let due = self.from_s + self.every_s * self.taken.len() as f64;
         if t_s + 1e-9 >= due {

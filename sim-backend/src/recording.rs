@@ -15,6 +15,7 @@ use nalgebra::{Isometry3, Translation3};
 use proto::msg::{JointCommand, SensorFrame, StatusReport, Tilt};
 
 use crate::Sim;
+use crate::engine::LinkBox;
 use crate::kinematics::Kinematics;
 use crate::scene::{self, SceneUpdate};
 
@@ -50,6 +51,44 @@ pub enum RecordingError {
         #[source]
         source: mcap::McapError,
     },
+    /// A recording read back is not one of these.
+    #[error("reading the recording {path}: {why}")]
+    Unreadable {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// Every scene on `/robot` in the recording at `path`: its frame time (s) and the boxes. A file
+/// that breaks off (a recorder killed mid-chunk) gives the scenes before the break.
+pub fn read_scenes(path: &Path) -> Result<Vec<(f64, Vec<LinkBox>)>, RecordingError> {
+    let unreadable = |why: String| RecordingError::Unreadable { path: path.to_path_buf(), why };
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| unreadable(format!("not an MCAP file: {e}")))?;
+    let mut scenes = Vec::new();
+    let mut messages = 0;
+    for message in stream {
+        let m = match message {
+            Ok(m) => m,
+            Err(e) if messages == 0 => return Err(unreadable(format!("not an MCAP file: {e}"))),
+            Err(_) => break,
+        };
+        messages += 1;
+        if m.channel.topic != "/robot" {
+            continue;
+        }
+        let json: serde_json::Value = serde_json::from_slice(&m.data)
+            .map_err(|e| unreadable(format!("a /robot message at {} ns is not JSON: {e}", m.log_time)))?;
+        let boxes = scene::cubes_of(&json)
+            .ok_or_else(|| unreadable(format!("the /robot message at {} ns is not a scene of cubes", m.log_time)))?;
+        scenes.push((m.log_time as f64 * 1e-9, boxes));
+    }
+    if scenes.is_empty() {
+        return Err(unreadable("no /robot scenes in it".into()));
+    }
+    Ok(scenes)
 }
 
 /// One channel of a recording.

@@ -4,7 +4,7 @@
 //! The types serialise to the field names of Foxglove's schema; only the parts a box needs are
 //! filled, the other primitive lists are empty.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use proto::msg::SensorFrame;
 use serde::Serialize;
 
@@ -168,6 +168,24 @@ pub fn boxes_scene(boxes: &[LinkBox], time_ns: u64) -> SceneUpdate {
             models: Vec::new(),
         }],
     }
+}
+
+/// The boxes of a scene read back as JSON (the first entity's cubes); `None` if it is not one.
+pub fn cubes_of(scene: &serde_json::Value) -> Option<Vec<LinkBox>> {
+    let xyz = |v: &serde_json::Value| Some(Vector3::new(v["x"].as_f64()?, v["y"].as_f64()?, v["z"].as_f64()?));
+    scene["entities"][0]["cubes"]
+        .as_array()?
+        .iter()
+        .map(|c| {
+            let o = &c["pose"]["orientation"];
+            let q = nalgebra::Quaternion::new(o["w"].as_f64()?, o["x"].as_f64()?, o["y"].as_f64()?, o["z"].as_f64()?);
+            Some(LinkBox {
+                half_extents_m: xyz(&c["size"])? / 2.0,
+                position_m: xyz(&c["pose"]["position"])?,
+                rotation: UnitQuaternion::from_quaternion(q),
+            })
+        })
+        .collect()
 }
 
 /// Where a frame puts the torso: the simulation's true pose when the frame carries it (its
