@@ -68,14 +68,12 @@ pub fn read_scenes(path: &Path) -> Result<Vec<(f64, Vec<LinkBox>)>, RecordingErr
     let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| unreadable(format!("not an MCAP file: {e}")))?;
     let mut scenes = Vec::new();
-    let mut messages = 0;
-    for message in stream {
+    for (k, message) in stream.enumerate() {
         let m = match message {
             Ok(m) => m,
-            Err(e) if messages == 0 => return Err(unreadable(format!("not an MCAP file: {e}"))),
+            Err(e) if k == 0 => return Err(unreadable(format!("not an MCAP file: {e}"))),
             Err(_) => break,
         };
-        messages += 1;
         if m.channel.topic != "/robot" {
             continue;
         }
