@@ -6,8 +6,9 @@
 //! ([`relay`]) on tokio, outside the real-time thread, hands the controller's commands to the
 //! loop and the loop's frames to every client, through the lock-free queues in [`rt::link`].
 //!
-//! With `[record]` (or `--record FILE`), [`record`] writes the frames, commands and statuses
-//! to MCAP files from a thread of its own.
+//! With `[record]` (or `--record FILE`), [`record`] writes the frames, commands, statuses and
+//! the robot in 3D to MCAP files from a thread of its own; with `[foxglove]` (or `--foxglove
+//! ADDR`), [`live`] serves the same channels to Foxglove over WebSocket.
 //!
 //! Start one with [`Server::start`]; the `robot-server` binary adds the command line, logging,
 //! systemd readiness and the benchmarks in [`bench`]. The wire protocol is in the `proto` crate.
