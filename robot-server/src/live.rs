@@ -16,7 +16,7 @@ use std::thread::JoinHandle;
 use foxglove::{Context, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
 use serde::Deserialize;
 use sim_backend::kinematics::Kinematics;
-use sim_backend::recording::SCENE_EVERY_NS;
+use sim_backend::recording::{Every, SCENE_EVERY_NS};
 
 use crate::record::{Msg, Record, RecordTx};
 
@@ -126,24 +126,17 @@ impl Live {
 /// Encodes records as they come and logs them, thinning the frames to [`FRAME_EVERY_NS`].
 fn feed(rx: Receiver<Msg>, ch: &Channels) {
     let kinematics = Kinematics::hoap2();
-    let (mut last_frame, mut last_scene): (Option<u64>, Option<u64>) = (None, None);
-    let due = |last: &mut Option<u64>, t: u64, every: u64| {
-        let due = last.is_none_or(|l| t >= l + every);
-        if due {
-            *last = Some(t);
-        }
-        due
-    };
+    let (mut frames, mut scenes) = (Every::ns(FRAME_EVERY_NS), Every::ns(SCENE_EVERY_NS));
     while let Ok(Msg::Record(record)) = rx.recv() {
         // Plain numbers and arrays: encoding cannot fail; a message that does is skipped.
         match record {
             Record::Frame(f) => {
-                if due(&mut last_frame, f.time_ns, FRAME_EVERY_NS)
+                if frames.due(f.time_ns)
                     && let Ok(json) = serde_json::to_vec(&f)
                 {
                     ch.frame.log(&json);
                 }
-                if due(&mut last_scene, f.time_ns, SCENE_EVERY_NS)
+                if scenes.due(f.time_ns)
                     && let Ok(json) = serde_json::to_vec(&sim_backend::scene::frame_scene(&kinematics, &f))
                 {
                     ch.robot.log(&json);

@@ -52,6 +52,19 @@ impl SnapshotPlan {
         SnapshotPlan { from_s, every_s, frames, taken: Vec::new(), last: None }
     }
 
+    /// [`Self::new`] for what a user asked: the interval positive, 1 to 40 snapshots (a
+    /// picture's width), the first at a time ≥ 0; otherwise what is wrong.
+    pub fn checked(from_s: f64, every_s: f64, frames: usize) -> Result<SnapshotPlan, String> {
+        if every_s > 0.0 && (1..=40).contains(&frames) && from_s >= 0.0 {
+            Ok(SnapshotPlan::new(from_s, every_s, frames))
+        } else {
+            Err(format!(
+                "the time between snapshots must be positive, their number 1..=40 and the first one's time ≥ 0 \
+                 (got {every_s} s, {frames}, {from_s} s)"
+            ))
+        }
+    }
+
     /// Sees the simulation at time `t_s`; takes a snapshot when one is due.
     pub fn watch(&mut self, sim: &crate::Sim, t_s: f64) {
         if self.wants(t_s)

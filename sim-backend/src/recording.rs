@@ -30,6 +30,30 @@ const TOPICS: [(&str, &str); 4] = [
 /// Frame time between two scenes: 25 Hz.
 pub const SCENE_EVERY_NS: u64 = 40_000_000;
 
+/// Thins a stream of timestamps to at most one per period: the first, then each one at least
+/// a period after the last one let through.
+#[derive(Clone, Copy, Debug)]
+pub struct Every {
+    period_ns: u64,
+    last_ns: Option<u64>,
+}
+
+impl Every {
+    /// One per `period_ns`.
+    pub const fn ns(period_ns: u64) -> Every {
+        Every { period_ns, last_ns: None }
+    }
+
+    /// Whether `time_ns` is let through (and then counts as the last).
+    pub fn due(&mut self, time_ns: u64) -> bool {
+        let due = self.last_ns.is_none_or(|t| time_ns >= t + self.period_ns);
+        if due {
+            self.last_ns = Some(time_ns);
+        }
+        due
+    }
+}
+
 /// A recording could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
@@ -105,7 +129,7 @@ pub struct McapLog {
     channels: [u16; 4],
     sequence: u32,
     bytes: u64,
-    last_scene_ns: Option<u64>,
+    scenes: Every,
 }
 
 impl McapLog {
@@ -120,7 +144,7 @@ impl McapLog {
             let schema_id = writer.add_schema(schema, "jsonschema", br#"{"type":"object"}"#).map_err(mcap_err)?;
             *c = writer.add_channel(schema_id, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
         }
-        Ok(McapLog { path, writer, channels, sequence: 0, bytes: 0, last_scene_ns: None })
+        Ok(McapLog { path, writer, channels, sequence: 0, bytes: 0, scenes: Every::ns(SCENE_EVERY_NS) })
     }
 
     /// The file.
@@ -151,11 +175,7 @@ impl McapLog {
     /// Whether a scene at `time_ns` is due (40 ms after the last one); if so, it counts as
     /// written.
     pub fn scene_due(&mut self, time_ns: u64) -> bool {
-        let due = self.last_scene_ns.is_none_or(|t| time_ns >= t + SCENE_EVERY_NS);
-        if due {
-            self.last_scene_ns = Some(time_ns);
-        }
-        due
+        self.scenes.due(time_ns)
     }
 
     /// A scene on `/robot`, at `time_ns`.
@@ -195,8 +215,7 @@ impl McapLog {
 pub struct SimRecorder {
     log: McapLog,
     kinematics: Kinematics,
-    frame_every_ns: u64,
-    last_frame_ns: Option<u64>,
+    frame_every: Every,
     seq: u64,
     /// Frames written.
     pub frames: u64,
@@ -208,8 +227,7 @@ impl SimRecorder {
         Ok(SimRecorder {
             log: McapLog::create(path)?,
             kinematics: Kinematics::hoap2(),
-            frame_every_ns: u64::from(frame_every_ms.max(1)) * 1_000_000,
-            last_frame_ns: None,
+            frame_every: Every::ns(u64::from(frame_every_ms.max(1)) * 1_000_000),
             seq: 0,
             frames: 0,
         })
@@ -220,10 +238,9 @@ impl SimRecorder {
     /// or placed by forward kinematics from the engine's torso pose (MuJoCo).
     pub fn watch(&mut self, sim: &Sim, tilt: Option<Tilt>) -> Result<(), RecordingError> {
         let time_ns = (sim.time_s() * 1e9).round() as u64;
-        if self.last_frame_ns.is_some_and(|t| time_ns < t + self.frame_every_ns) {
+        if !self.frame_every.due(time_ns) {
             return Ok(());
         }
-        self.last_frame_ns = Some(time_ns);
         self.seq += 1;
         let mut frame = sim.frame(self.seq);
         if let Some(t) = tilt {

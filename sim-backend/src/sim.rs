@@ -297,11 +297,7 @@ impl Sim {
             out.joint_angle_rad[j] = a;
             out.joint_velocity_rad_s[j] = v;
         }
-        let torso = self.engine.torso();
-        let inv = torso.rotation.inverse();
-        let gyro = self.imu_rate_body;
-        let specific = self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2);
-        let accel = inv * specific;
+        let (gyro, accel) = self.imu_body();
         let imu = self.cfg.imu;
         for k in 0..3 {
             out.gyro_rad_s[k] = gyro[k] + imu.gyro_bias_rad_s[k] + imu.gyro_noise_rad_s * gaussian(&mut self.rng);
@@ -329,11 +325,17 @@ impl Sim {
             f.joint_angle_rad[j] = a;
             f.joint_velocity_rad_s[j] = v;
         }
-        let inv = self.engine.torso().rotation.inverse();
-        let accel = inv * (self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2));
-        f.gyro_rad_s = [self.imu_rate_body.x, self.imu_rate_body.y, self.imu_rate_body.z];
-        f.accel_m_s2 = [accel.x, accel.y, accel.z];
+        let (gyro, accel) = self.imu_body();
+        f.gyro_rad_s = gyro.into();
+        f.accel_m_s2 = accel.into();
         f
+    }
+
+    /// What a perfect IMU on the torso reads, in the torso's frame: the rate of the rotation it
+    /// made over the last step (rad/s), and the specific force (m/s²).
+    fn imu_body(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let inv = self.engine.torso().rotation.inverse();
+        (self.imu_rate_body, inv * (self.imu_accel_world + Vector3::new(0.0, 0.0, GRAVITY_M_S2)))
     }
 
     /// The torso's true pose and velocity, relative to where the episode started.

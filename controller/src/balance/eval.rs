@@ -43,6 +43,22 @@ impl EvalPlan {
     }
 }
 
+impl EvalPlan {
+    /// The simulation and task an episode of this plan runs in: `sim` with the plan's gyro
+    /// noise, `task` with its push.
+    pub fn configure(&self, sim: &SimConfig, task: &TaskConfig) -> (SimConfig, TaskConfig) {
+        let mut sim = sim.clone();
+        sim.imu.gyro_noise_rad_s = self.gyro_noise_rad_s;
+        (sim, TaskConfig { push: self.push, ..task.clone() })
+    }
+
+    /// An environment for episodes of this plan ([`Self::configure`]).
+    pub fn env(&self, gait: &Gait, sim: &SimConfig, task: &TaskConfig) -> Result<BalanceEnv, sim_backend::SimError> {
+        let (sim, task) = self.configure(sim, task);
+        BalanceEnv::new(gait.clone(), sim, task)
+    }
+}
+
 /// An evaluation's summary (the last line of `controller balance eval`).
 #[derive(Clone, Debug, Serialize)]
 pub struct EvalReport {
@@ -115,10 +131,7 @@ pub fn evaluate(
     policy: &BalancePolicy,
     plan: &EvalPlan,
 ) -> Result<(EvalReport, Vec<EpisodeOutcome>), sim_backend::SimError> {
-    let mut task = task.clone();
-    task.push = plan.push;
-    let mut sim = sim.clone();
-    sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
+    let (sim, task) = plan.configure(sim, task);
     // One environment up front, so that a model that does not build says why.
     drop(BalanceEnv::new(gait.clone(), sim.clone(), task.clone())?);
     let outcomes: Vec<Option<EpisodeOutcome>> = (0..plan.episodes as u64)

@@ -247,11 +247,8 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     let gait = load_gait(&a.gait)?;
     let sim = sim_config(a.engine, 1.0);
     let plan = EvalPlan::standard(a.episodes, a.seed);
-    let mut task = file.task.clone();
-    task.push = plan.push;
-    let mut traced_sim = sim.clone();
-    traced_sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
-    let mut env = BalanceEnv::new(gait.clone(), traced_sim, task.clone())?;
+    let task = TaskConfig { push: plan.push, ..file.task.clone() };
+    let mut env = plan.env(&gait, &sim, &task)?;
     let (outcome, trace) = eval::episode(&mut env, &file.policy, &plan, 0, true);
     // The same walker without feedback, tick by tick, for Fig. 4.8.
     let mut open = Walker::new(gait.clone(), task.speed, task.start_phase_rad, task.feedback);
@@ -584,14 +581,9 @@ fn draw_episode(
     if a.engine != EngineKind::Rapier {
         bail!("--figure draws rapier's collision boxes; use --engine rapier");
     }
-    if !(a.figure_every_s > 0.0 && (1..=40).contains(&a.figure_frames) && a.figure_from_s >= 0.0) {
-        bail!("--figure-every-s must be positive, --figure-frames 1..=40, --figure-from-s ≥ 0");
-    }
-    let (mut task, mut sim) = (task.clone(), sim.clone());
-    task.push = plan.push;
-    sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
-    let mut env = BalanceEnv::new(gait.clone(), sim, task)?;
-    let mut shots = SnapshotPlan::new(a.figure_from_s, a.figure_every_s, a.figure_frames);
+    let mut shots = SnapshotPlan::checked(a.figure_from_s, a.figure_every_s, a.figure_frames)
+        .map_err(|why| anyhow::anyhow!("--figure-from-s, --figure-every-s, --figure-frames: {why}"))?;
+    let mut env = plan.env(gait, sim, task)?;
     let (outcome, _) = eval::episode_watched(&mut env, policy, plan, 0, false, |env, t| shots.watch(env.sim(), t));
     let what = if a.no_feedback { "no feedback" } else { "the shipped gait and policy" };
     let title = format!(
@@ -615,10 +607,7 @@ fn record_episode(
     policy: &BalancePolicy,
     plan: &EvalPlan,
 ) -> Result<()> {
-    let (mut task, mut sim) = (task.clone(), sim.clone());
-    task.push = plan.push;
-    sim.imu.gyro_noise_rad_s = plan.gyro_noise_rad_s;
-    let mut env = BalanceEnv::new(gait.clone(), sim, task)?;
+    let mut env = plan.env(gait, sim, task)?;
     env.record_to(sim_backend::recording::SimRecorder::create(out, 8)?);
     let (outcome, _) = eval::episode(&mut env, policy, plan, 0, false);
     let frames = env.finish_recording()?;

@@ -38,12 +38,10 @@ struct Args {
 
 fn main() -> Result<()> {
     let a = Args::parse();
-    if !(a.every_s > 0.0 && (1..=40).contains(&a.frames) && a.from_s >= 0.0) {
-        bail!("--every-s must be positive, --frames 1..=40, --from-s ≥ 0");
-    }
+    let mut plan = SnapshotPlan::checked(a.from_s, a.every_s, a.frames)
+        .map_err(|why| anyhow::anyhow!("--from-s, --every-s, --frames: {why}"))?;
     let scenes = read_scenes(&a.recording)?;
     let t0 = scenes[0].0;
-    let mut plan = SnapshotPlan::new(a.from_s, a.every_s, a.frames);
     for (t, boxes) in scenes {
         plan.see(t - t0, boxes);
     }

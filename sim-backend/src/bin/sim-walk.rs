@@ -138,11 +138,9 @@ fn main() -> Result<()> {
         if a.engine != EngineKind::Rapier {
             bail!("--figure draws rapier's collision boxes; use --engine rapier");
         }
-        if !(a.figure_every_s > 0.0 && (1..=40).contains(&a.figure_frames) && a.figure_from_s >= 0.0) {
-            bail!("--figure-every-s must be positive, --figure-frames 1..=40, --figure-from-s ≥ 0");
-        }
+        let mut shots = SnapshotPlan::checked(a.figure_from_s, a.figure_every_s, a.figure_frames)
+            .map_err(|why| anyhow::anyhow!("--figure-from-s, --figure-every-s, --figure-frames: {why}"))?;
         let mut sim = Sim::new(SimConfig { seed: 0, ..cfg.clone() })?;
-        let mut shots = SnapshotPlan::new(a.figure_from_s, a.figure_every_s, a.figure_frames);
         let r =
             play_watched(&mut sim, &motion, a.speed, 0.008, planned_push(0, a.push_n), |sim, t| shots.watch(sim, t));
         let title = format!(
