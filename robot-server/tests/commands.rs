@@ -6,6 +6,8 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use proto::Joint;
+use proto::client::Client;
+use proto::msg::SensorFrame;
 use proto::msg::{ClientMsg, ErrorCode, Fault, ServerMsg, ServerState};
 
 const T: Duration = Duration::from_secs(5);
@@ -15,10 +17,21 @@ async fn commands_are_interpolated_applied_and_streamed() {
     let server = start(test_config()).await;
     let mut c = armed_controller(&server).await;
     // 0.04 rad over 16 ms is 2.5 rad/s: under the 5 rad/s limit, so the ramp is exactly linear.
+    let before_send = next_frame(&mut c).await;
     c.send(&knee_command(1, 0.04, 16_000)).await.expect("send");
-    let first = wait_frame(&mut c, T, |f| f.last_command_seq == 1).await;
+    let (before, first) = frames_until(&mut c, before_send, |f| f.last_command_seq == 1).await;
     let knee_at_first = first.joint_target_rad[Joint::LlegJoint4];
-    assert!(knee_at_first > 0.0 && knee_at_first <= 0.0025 + 1e-12, "first step is one sixteenth: {knee_at_first}");
+    // The loop took the command in one of the cycles since the last frame without it, and
+    // has made a whole number of one-sixteenth steps since. Under load the relay may skip
+    // frames, so the count comes from the frames' sequence numbers, not from wall time.
+    let steps = knee_at_first / 0.0025;
+    assert!(
+        (steps - steps.round()).abs() < 1e-9
+            && steps.round() >= 1.0
+            && steps.round() <= (first.seq - before.seq) as f64,
+        "the first frame with the command shows {steps} steps of one sixteenth, {} cycles after the last frame without it",
+        first.seq - before.seq
+    );
     let mut prev = first;
     let mut ramp = vec![knee_at_first];
     while prev.joint_target_rad[Joint::LlegJoint4] < 0.04 - 1e-12 {
@@ -59,20 +72,61 @@ async fn targets_outside_the_limits_never_leave_the_client() {
     let mut c = armed_controller(&server).await;
     let err = c.send(&knee_command(1, 3.0, 0)).await.expect_err("out of limits");
     assert!(err.to_string().contains("lleg_joint_4"), "{err}");
+    let mut prev = next_frame(&mut c).await;
+    assert_eq!(prev.joint_target_rad[Joint::LlegJoint4], 0.0, "the refused target never reached the server");
     c.send(&knee_command(2, 0.2, 0)).await.expect("in limits");
     // Stale sequence numbers are refused by the server.
     c.send(&knee_command(2, 0.1, 0)).await.expect("send");
-    let code = wait_for(&mut c, T, |m| match m {
-        ServerMsg::Error(e) => Some(e.code),
-        _ => None,
-    })
-    .await;
-    assert_eq!(code, ErrorCode::StaleCommand);
     // The speed limit holds: 0.2 rad at 5 rad/s takes 40 cycles (within the 50 ms watchdog).
-    let f = wait_frame(&mut c, T, |f| f.last_command_seq == 2).await;
-    assert!(f.joint_target_rad[Joint::LlegJoint4] <= 0.005 * 2.0 + 1e-12);
-    let done = wait_frame(&mut c, T, |f| (f.joint_target_rad[Joint::LlegJoint4] - 0.2).abs() < 1e-12).await;
-    assert!(done.seq - f.seq >= 38, "reached 0.2 rad after {} cycles", done.seq - f.seq);
+    // No frame shows the knee more than 5 mrad per cycle beyond the one before, counting
+    // cycles by sequence number (a loaded relay may skip frames).
+    let deadline = tokio::time::Instant::now() + T;
+    let mut stale_refused = false;
+    let mut cycles = 0;
+    while !stale_refused || (prev.joint_target_rad[Joint::LlegJoint4] - 0.2).abs() > 1e-12 {
+        match tokio::time::timeout_at(deadline, c.recv()).await.expect("the knee reaches 0.2 rad").expect("open") {
+            ServerMsg::Error(e) => {
+                assert_eq!(e.code, ErrorCode::StaleCommand);
+                stale_refused = true;
+            }
+            ServerMsg::Frame(f) => {
+                let moved = f.joint_target_rad[Joint::LlegJoint4] - prev.joint_target_rad[Joint::LlegJoint4];
+                assert!(
+                    moved <= 0.005 * (f.seq - prev.seq) as f64 + 1e-12,
+                    "moved {moved} rad in {} cycles",
+                    f.seq - prev.seq
+                );
+                assert!(
+                    f.joint_target_rad[Joint::LlegJoint4] <= 0.2 + 1e-12,
+                    "the stale 0.1 rad never applies, nor more"
+                );
+                if prev.joint_target_rad[Joint::LlegJoint4] < 0.2 - 1e-12 {
+                    cycles += f.seq - prev.seq;
+                }
+                prev = f;
+            }
+            _ => {}
+        }
+    }
+    assert!(cycles >= 40, "reached 0.2 rad within {cycles} cycles");
+}
+
+/// Reads frames until one satisfies `pred`; returns it with the last frame before it
+/// (`start` when the first frame read satisfies it).
+async fn frames_until(
+    c: &mut Client,
+    start: SensorFrame,
+    mut pred: impl FnMut(&SensorFrame) -> bool,
+) -> (SensorFrame, SensorFrame) {
+    let deadline = tokio::time::Instant::now() + T;
+    let mut before = start;
+    loop {
+        let f = tokio::time::timeout_at(deadline, next_frame(c)).await.expect("a frame that satisfies the wait");
+        if pred(&f) {
+            return (before, f);
+        }
+        before = f;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
