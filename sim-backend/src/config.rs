@@ -96,6 +96,9 @@ pub struct SimConfig {
     pub perturbation: PerturbationConfig,
     /// Seed of the IMU noise.
     pub seed: u64,
+    /// rapier only: the torso's horizontal distance from rapier's origin (m) at which the robot
+    /// is moved back to it, to keep `f32`'s resolution (`docs/decisions.md` §47); 0: never.
+    pub recentre_m: f64,
 }
 
 impl Default for SimConfig {
@@ -118,6 +121,7 @@ impl Default for SimConfig {
                 friction: 1.0,
             },
             seed: 0,
+            recentre_m: 1.0,
         }
     }
 }
@@ -175,7 +179,9 @@ impl SimConfig {
         within("perturbation.ground_roll_rad", self.perturbation.ground_roll_rad, -0.3, 0.3)?;
         within("perturbation.ground_pitch_rad", self.perturbation.ground_pitch_rad, -0.3, 0.3)?;
         within("perturbation.left_hand_mass_kg", self.perturbation.left_hand_mass_kg, 0.0, 2.0)?;
-        within("perturbation.friction", self.perturbation.friction, 0.05, 3.0)
+        within("perturbation.friction", self.perturbation.friction, 0.05, 3.0)?;
+        // Within the ground slab with room to spare (20 m each way, engine/rapier/model.rs).
+        within("recentre_m", self.recentre_m, 0.0, 10.0)
     }
 
     /// The physics step in seconds.

@@ -2,6 +2,12 @@
 //! ([`model`]), optionally reduced ([`reduce`]), posed directly ([`pose`]), stepped with
 //! multibody joints, one solver iteration and friction in the stabilisation pass
 //! (`docs/decisions.md` §14). Each joint's servo is a rapier force-based motor.
+//!
+//! rapier computes in `f32`, whose resolution 30 m from the origin (4 µm) is coarser than a
+//! slow body's motion in one step. So the engine keeps the robot near rapier's origin: when the
+//! torso strays [`SimConfig::recentre_m`] (1 m, where `f32` resolves 0.12 µm) from it, the robot
+//! moves back along the ground's plane, and the move is added to [`RapierEngine::origin_m`], in
+//! `f64`, which every position it reports includes (`docs/decisions.md` §47).
 
 pub mod model;
 pub mod pose;
@@ -32,6 +38,16 @@ pub struct RapierEngine {
     start_setpoints: JointAngles,
     torso_force: Option<[f64; 3]>,
     step_s: f64,
+    /// [`SimConfig::recentre_m`].
+    recentre_m: f64,
+    /// Where rapier's origin is in the world (m): the sum of the moves back to it.
+    origin_m: Vector3<f64>,
+    start_origin_m: Vector3<f64>,
+    /// The ground's normal, along whose plane the robot is moved back.
+    ground_normal: Vector3<f64>,
+    /// The multibody displacement buffer of [`pose::shift_robot`], kept so that stepping never
+    /// allocates.
+    shift_scratch: Vec<Real>,
 }
 
 fn to_na(v: Vector) -> Vector3<f64> {
@@ -60,7 +76,7 @@ impl RapierEngine {
                 let pose = col.position();
                 Some(super::LinkBox {
                     half_extents_m: to_na(cuboid.half_extents),
-                    position_m: to_na(pose.translation),
+                    position_m: self.origin_m + to_na(pose.translation),
                     rotation: to_na_rotation(pose.rotation),
                 })
             })
@@ -87,9 +103,35 @@ impl RapierEngine {
             start_setpoints: JointAngles::splat(0.0),
             torso_force: None,
             step_s: cfg.step_s(),
+            recentre_m: cfg.recentre_m,
+            origin_m: Vector3::zeros(),
+            start_origin_m: Vector3::zeros(),
+            ground_normal: to_na(model::ground_rotation(&cfg.perturbation) * Vector::Z),
+            shift_scratch: Vec::new(),
         };
         engine.configure_servos();
         Ok(engine)
+    }
+
+    /// Where rapier's origin is in the world (m). The robot's positions in [`Self::state`] are
+    /// relative to it; the [`Engine`] methods report world positions.
+    pub fn origin_m(&self) -> Vector3<f64> {
+        self.origin_m
+    }
+
+    /// Moves the robot back to rapier's origin, along the ground's plane, once its torso is
+    /// [`SimConfig::recentre_m`] away.
+    fn recentre(&mut self) {
+        let p = to_na(self.state.bodies[self.robot.torso].translation());
+        if self.recentre_m <= 0.0 || p.x.hypot(p.y) < self.recentre_m {
+            return;
+        }
+        let n = self.ground_normal;
+        // Horizontally back to the origin, and up or down so as to stay in the ground's plane.
+        let delta = Vector3::new(-p.x, -p.y, (n.x * p.x + n.y * p.y) / n.z);
+        let delta_real = Vector::new(delta.x as Real, delta.y as Real, delta.z as Real);
+        pose::shift_robot(&mut self.state, &self.robot, delta_real, &mut self.shift_scratch);
+        self.origin_m -= to_na(delta_real);
     }
 
     /// Handles into the physics sets.
@@ -97,7 +139,8 @@ impl RapierEngine {
         &self.robot
     }
 
-    /// The physics state (read only).
+    /// The physics state (read only), in rapier's frame: its positions are relative to
+    /// [`Self::origin_m`].
     pub fn state(&self) -> &PhysicsState {
         &self.state
     }
@@ -205,6 +248,7 @@ impl Engine for RapierEngine {
             &(),
             &(),
         );
+        self.recentre();
     }
 
     fn joint_state(&self, joint: Joint) -> (f64, f64) {
@@ -234,7 +278,7 @@ impl Engine for RapierEngine {
     fn torso(&self) -> BodyState {
         let rb = &self.state.bodies[self.robot.torso];
         BodyState {
-            position_m: to_na(rb.translation()),
+            position_m: self.origin_m + to_na(rb.translation()),
             rotation: to_na_rotation(*rb.rotation()),
             velocity_m_s: to_na(rb.velocity_at_point(rb.translation())),
             angular_velocity_rad_s: to_na(rb.angvel()),
@@ -273,7 +317,7 @@ impl Engine for RapierEngine {
                 let rb = &self.state.bodies[*h];
                 BodyPose {
                     name: name.clone(),
-                    position_m: to_na(rb.translation()),
+                    position_m: self.origin_m + to_na(rb.translation()),
                     rotation: to_na_rotation(*rb.rotation()),
                 }
             })
@@ -293,7 +337,13 @@ impl Engine for RapierEngine {
                 col.shape().compute_aabb(&(parent * rel)).mins.z
             })
             .fold(Real::MAX, Real::min);
-        pose::shift_robot(&mut self.state, &self.robot, Vector::new(0.0, 0.0, 0.0005 - lowest));
+        pose::shift_robot(
+            &mut self.state,
+            &self.robot,
+            Vector::new(0.0, 0.0, 0.0005 - lowest),
+            &mut self.shift_scratch,
+        );
+        self.origin_m = Vector3::zeros();
         self.setpoints = *pose;
         self.configure_servos();
     }
@@ -301,10 +351,12 @@ impl Engine for RapierEngine {
     fn save_start(&mut self) {
         self.start = self.state.clone();
         self.start_setpoints = self.setpoints;
+        self.start_origin_m = self.origin_m;
     }
 
     fn restore_start(&mut self) {
         self.state.clone_from(&self.start);
+        self.origin_m = self.start_origin_m;
         self.torso_force = None;
         self.setpoints = self.start_setpoints;
         self.configure_servos();

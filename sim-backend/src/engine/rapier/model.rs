@@ -12,7 +12,8 @@ use rapier3d_mjcf::{MjcfLoaderOptions, MjcfMultibodyOptions, MjcfRobot};
 
 use crate::config::{JointModel, ModelKind, PerturbationConfig};
 
-/// Half the side of the square ground slab (m): 40 m of floor in each direction.
+/// Half the side of the square ground slab (m). The engine keeps the robot within
+/// `SimConfig::recentre_m` (at most 10 m) of the origin, so it never reaches the edge.
 const GROUND_HALF_EXTENT_M: Real = 20.0;
 /// Half the thickness of the ground slab (m).
 const GROUND_HALF_THICKNESS_M: Real = 0.5;
@@ -119,6 +120,16 @@ fn name_of(joint: Joint) -> &'static str {
     joint.name()
 }
 
+/// The ground's orientation: level, tilted by the perturbation's roll and pitch.
+pub fn ground_rotation(perturbation: &PerturbationConfig) -> Rotation {
+    Rotation::from_euler(
+        rapier3d::glamx::EulerRot::XYZ,
+        perturbation.ground_roll_rad as Real,
+        perturbation.ground_pitch_rad as Real,
+        0.0,
+    )
+}
+
 /// Builds the robot and the ground into a fresh [`PhysicsState`].
 pub fn build(
     mjcf: &str,
@@ -214,12 +225,7 @@ pub fn build(
     // The ground: a fixed slab whose top face passes through the origin, tilted by the
     // perturbation. A slab rather than a half-space, so that only the parts near the ground
     // (the feet, mostly) pass the broad phase.
-    let tilt = Rotation::from_euler(
-        rapier3d::glamx::EulerRot::XYZ,
-        perturbation.ground_roll_rad as Real,
-        perturbation.ground_pitch_rad as Real,
-        0.0,
-    );
+    let tilt = ground_rotation(perturbation);
     let ground_body = state.bodies.insert(RigidBodyBuilder::fixed());
     let ground = state.colliders.insert_with_parent(
         ColliderBuilder::cuboid(GROUND_HALF_EXTENT_M, GROUND_HALF_EXTENT_M, GROUND_HALF_THICKNESS_M)

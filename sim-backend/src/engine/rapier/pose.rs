@@ -1,5 +1,6 @@
 //! Posing the robot directly (not by simulation): joint positions and a rigid shift of the
-//! whole robot. Used to place the start stance before it settles.
+//! whole robot. Used to place the start stance before it settles, and to bring a walking robot
+//! back to the origin (`SimConfig::recentre_m`).
 
 use proto::{Joint, JointAngles};
 use rapier3d::prelude::*;
@@ -51,28 +52,30 @@ pub fn set_joint_positions(state: &mut PhysicsState, robot: &RobotHandles, pose:
     }
 }
 
-/// Moves the whole robot by `delta` (world frame).
-pub fn shift_robot(state: &mut PhysicsState, robot: &RobotHandles, delta: Vector) {
+/// Moves the whole robot by `delta` (world frame), its velocities unchanged. `scratch` holds
+/// the multibody's displacement vector: given one of the right length, this does not allocate.
+pub fn shift_robot(state: &mut PhysicsState, robot: &RobotHandles, delta: Vector, scratch: &mut Vec<Real>) {
     if let Some(link) = state.multibody_joints.rigid_body_link(robot.torso).copied()
         && let Some(mb) = state.multibody_joints.get_multibody_mut(link.multibody)
     {
-        let mut d = vec![0.0; mb.ndofs()];
+        let d = scratch;
+        d.clear();
+        d.resize(mb.ndofs(), 0.0);
         d[0] = delta.x;
         d[1] = delta.y;
         d[2] = delta.z;
-        mb.apply_displacements(&d);
+        mb.apply_displacements(d);
         mb.forward_kinematics(&state.bodies, false);
         mb.update_rigid_bodies(&mut state.bodies, true);
         return;
     }
-    let bodies: Vec<RigidBodyHandle> = robot.robot_colliders.iter().map(|(_, b)| *b).chain([robot.torso]).collect();
-    let mut moved = Vec::new();
-    for b in bodies {
-        if !moved.contains(&b) {
-            let rb = &mut state.bodies[b];
+    let bodies = &robot.bodies_by_name;
+    for (i, (_, b)) in bodies.iter().enumerate() {
+        // Each body once: a reduced model may name one body by several names.
+        if !bodies[..i].iter().any(|(_, other)| other == b) {
+            let rb = &mut state.bodies[*b];
             let p = *rb.position();
             rb.set_position(Pose::from_parts(p.translation + delta, p.rotation), true);
-            moved.push(b);
         }
     }
 }
