@@ -2,7 +2,8 @@
 //! on the one model file `config/hoap2/hoap2.xml`.
 //!
 //! - [`engine`]: what an engine does ([`engine::Engine`]); [`engine::rapier`] (the default: the
-//!   robot built with rapier's MJCF loader, optionally reduced, posed directly) and, with the
+//!   robot built with rapier's MJCF loader, optionally reduced, posed directly, moved back to
+//!   rapier's origin as it walks to keep `f32`'s resolution) and, with the
 //!   `mujoco` cargo feature, `engine::mujoco` (MuJoCo 3.17 through `mujoco-rs`).
 //! - [`sim::Sim`] is one simulation over an engine: servos, sensors, the episode API (reset to a
 //!   snapshot, fall detection, pushes, perturbations from [`config::SimConfig`]).

@@ -65,7 +65,7 @@ pub struct AnalyseArgs {
     /// The gait file.
     #[arg(long, default_value = DEFAULT_GAIT)]
     gait: PathBuf,
-    /// Where the figures go.
+    /// Where the figures and the two linear policies (relative.policy, absolute.policy) go.
     #[arg(long, default_value = "runs/balance/analysis")]
     out: PathBuf,
     /// Physics engine.
@@ -277,6 +277,18 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     };
     let relative_eval = relative.as_ref().map(|r| evaluate(analysis::relative_policy(r))).transpose()?;
     let absolute_eval = absolute.as_ref().map(|r| evaluate(analysis::absolute_policy(r))).transpose()?;
+    // The two linear policies as policy files, for `balance eval --policy` in either engine.
+    let made_by = std::env::args().collect::<Vec<_>>().join(" ");
+    for (name, policy) in [
+        ("relative.policy", relative.as_ref().map(analysis::relative_policy)),
+        ("absolute.policy", absolute.as_ref().map(analysis::absolute_policy)),
+    ] {
+        if let Some(l) = policy {
+            let file =
+                PolicyFile { task: file.task.clone(), policy: BalancePolicy::Linear(l), made_by: made_by.clone() };
+            file.save(&a.out.join(name))?;
+        }
+    }
     #[derive(Serialize)]
     struct Analysis {
         policy: String,
@@ -289,7 +301,7 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
         absolute_policy: Option<EvalReport>,
         figures: String,
     }
-    eprintln!("wrote the figures to {}", a.out.display());
+    eprintln!("wrote the figures and the linear policies to {}", a.out.display());
     println!(
         "{}",
         serde_json::to_string(&Analysis {
