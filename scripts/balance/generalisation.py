@@ -5,7 +5,7 @@
     python3 scripts/balance/generalisation.py --engine rapier --episodes 10   # about 3 hours
 
 Each row runs `controller balance eval` twice on the same seeds (0 .. episodes − 1), once with
-the shipped policy and once with `--no-feedback`, under one perturbation on top of the standard
+the shipped policy (or `--policy FILE`) and once with `--no-feedback` (unless `--no-baseline`), under one perturbation on top of the standard
 evaluation (gyro noise 0.005 rad/s per sample and one lateral push of up to 5 N for 0.1 s,
 5 to 20 s in, unless the row says otherwise), at 150% with 1 ms physics unless the row says
 otherwise. The hand-mass rows go up until the policy keeps fewer than half its episodes at the
@@ -45,8 +45,12 @@ HAND_MASSES_KG = [0.1, 0.2, 0.4, 0.8, 1.6]
 
 
 def evaluate(args, extra, feedback):
+    if feedback is None:
+        return None
     cmd = [str(args.controller), "balance", "eval", "--engine", args.engine,
            "--episodes", str(args.episodes), "--seed", str(args.seed)] + extra
+    if args.policy:
+        cmd += ["--policy", str(args.policy)]
     if not feedback:
         cmd.append("--no-feedback")
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
@@ -58,6 +62,8 @@ def evaluate(args, extra, feedback):
 
 
 def cell(s):
+    if s is None:
+        return "—"
     return f"{s['mean_steps']:.0f} ({round(s['cap_fraction'] * s['episodes'])}/{s['episodes']})"
 
 
@@ -67,21 +73,24 @@ def main():
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--controller", type=Path, default=ROOT / "target" / "release" / "controller")
+    ap.add_argument("--policy", type=Path, help="the policy file (default: the shipped one)")
+    ap.add_argument("--no-baseline", action="store_true", help="leave out the no-feedback runs")
     args = ap.parse_args()
+    baseline = None if args.no_baseline else False
 
     table = []
     for name, extra in ROWS:
-        table.append((name, evaluate(args, extra, True), evaluate(args, extra, False)))
+        table.append((name, evaluate(args, extra, True), evaluate(args, extra, baseline)))
     for kg in HAND_MASSES_KG:
         extra = ["--hand-mass-kg", str(kg)]
         policy = evaluate(args, extra, True)
-        table.append((f"left hand +{kg} kg", policy, evaluate(args, extra, False)))
+        table.append((f"left hand +{kg} kg", policy, evaluate(args, extra, baseline)))
         if policy["cap_fraction"] < 0.5:
             break
 
     print(f"\n{args.engine}, {args.episodes} episodes per cell, seeds {args.seed}..{args.seed + args.episodes - 1}; "
           "mean agent steps of 64 ms (cap 2500), episodes at the cap in brackets\n")
-    print("| Perturbation | Shipped policy | No feedback |")
+    print(f"| Perturbation | {args.policy or 'Shipped policy'} | No feedback |")
     print("|---|---|---|")
     for name, policy, none in table:
         print(f"| {name} | {cell(policy)} | {cell(none)} |")
