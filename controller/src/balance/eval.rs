@@ -41,9 +41,7 @@ impl EvalPlan {
             speed_change: None,
         }
     }
-}
 
-impl EvalPlan {
     /// The simulation and task an episode of this plan runs in: `sim` with the plan's gyro
     /// noise, `task` with its push.
     pub fn configure(&self, sim: &SimConfig, task: &TaskConfig) -> (SimConfig, TaskConfig) {

@@ -247,8 +247,8 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     let gait = load_gait(&a.gait)?;
     let sim = sim_config(a.engine, 1.0);
     let plan = EvalPlan::standard(a.episodes, a.seed);
-    let task = TaskConfig { push: plan.push, ..file.task.clone() };
-    let mut env = plan.env(&gait, &sim, &task)?;
+    let task = &file.task;
+    let mut env = plan.env(&gait, &sim, task)?;
     let (outcome, trace) = eval::episode(&mut env, &file.policy, &plan, 0, true);
     // The same walker without feedback, tick by tick, for Fig. 4.8.
     let mut open = Walker::new(gait.clone(), task.speed, task.start_phase_rad, task.feedback);
