@@ -175,6 +175,10 @@ pub struct EvalArgs {
     /// Step cap per episode (default: the task's 2500).
     #[arg(long)]
     max_steps: Option<usize>,
+    /// rapier: move the robot back to the origin once the torso is this far from it (m); 0:
+    /// never, as before docs/decisions.md §47.
+    #[arg(long, default_value_t = SimConfig::default().recentre_m)]
+    recentre_m: f64,
     /// Record episode 0 into this MCAP file: frames every 8 ms, the commands, the robot in 3D
     /// (open it in Foxglove).
     #[arg(long, value_name = "FILE.mcap")]
@@ -555,6 +559,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     sim.perturbation.ground_roll_rad = a.ground_roll_deg.to_radians();
     sim.perturbation.left_hand_mass_kg = a.hand_mass_kg;
     sim.imu.gyro_bias_rad_s = [a.gyro_bias, 0.0, 0.0];
+    sim.recentre_m = a.recentre_m;
     sim.validate()?;
     let mut plan = EvalPlan::standard(a.episodes, a.seed);
     plan.gyro_noise_rad_s = a.gyro_noise;
