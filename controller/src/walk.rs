@@ -6,8 +6,10 @@
 //! interpolates at 1 ms. Every agent step (64 ms) the policy reads the newest sensor frame,
 //! after draining what queued and waiting up to 20 ms for one younger than 10 ms (§41): the
 //! lateral tilt is the server's own gyro integration, taken relative to its value when the gait
-//! starts; the lateral velocity, for policies that use it, is the simulator's ground truth in the
-//! frame (none on a real robot). Before the gait starts, the walker brings the robot from
+//! starts; the lateral velocity, for policies that use it, is the controller's own estimate from
+//! the frames' joint angles, tilt and foot forces ([`crate::balance::velocity`], fed every tick)
+//! or, for policies learnt on the simulator's truth, the truth in the frame (a real robot sends
+//! none, and such a policy is refused before the robot moves). Before the gait starts, the walker brings the robot from
 //! wherever it stands to the gait's start stance in 2 s and holds it 1 s, as the in-process
 //! episodes start from that stance settled.
 
@@ -20,7 +22,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tokio::time::Instant;
 
+use crate::balance::env::StateKind;
 use crate::balance::policy::{Actor, PolicyFile};
+use crate::balance::velocity::{TIME_CONSTANT_S, VelocityEstimator, VelocityInput};
 use crate::balance::walker::{Sensed, TICK_S, Walker};
 use crate::pcpg::gait::Gait;
 use crate::remote::{self, RemoteError};
@@ -199,6 +203,13 @@ pub enum WalkError {
     /// The server latched a fault mid-walk.
     #[error("the robot-server latched a fault mid-walk: {0}")]
     Fault(String),
+    /// The policy reads the simulator's true lateral velocity and the server sends no truth.
+    #[error(
+        "the policy reads the simulator's true lateral velocity (state `four`) and this server sends no \
+         ground truth (a real robot): use a policy on the estimated velocity (`four_estimated`, e.g. \
+         `controller balance analyse --velocity estimated`)"
+    )]
+    NeedsTruth,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -227,7 +238,12 @@ pub async fn walk_remote(
             ServerMsg::Frame(f) if f.state == ServerState::Faulted => {
                 return Err(WalkError::Fault(format!("{:?} (latched before the walk)", f.fault)));
             }
-            ServerMsg::Frame(_) => break,
+            ServerMsg::Frame(f) => {
+                if policy.task.state == StateKind::Four && f.truth.is_none() {
+                    return Err(WalkError::NeedsTruth);
+                }
+                break;
+            }
             _ => {}
         }
     }
@@ -281,6 +297,8 @@ async fn walk(
     let approach_ticks = (APPROACH_S / TICK_S).round() as u64;
     let ticks_per_step = u64::from(task.feedback.ticks_per_step.max(1));
     let mut roll_offset = 0.0;
+    let mut velocity = VelocityEstimator::hoap2(TIME_CONSTANT_S);
+    let mut velocity_seq = 0;
     let mut pushed = false;
     tokio::pin!(stop);
     loop {
@@ -309,6 +327,16 @@ async fn walk(
                     if g == 0 {
                         roll_offset = frames.newest.as_ref().unwrap_or(&start).tilt.roll_rad;
                     }
+                    if let Some(f) = frames.newest.as_ref().filter(|f| f.seq != velocity_seq) {
+                        velocity_seq = f.seq;
+                        velocity.update(&VelocityInput {
+                            time_s: f.time_ns as f64 * 1e-9,
+                            joint_angle_rad: &f.joint_angle_rad,
+                            roll_rad: f.tilt.roll_rad - roll_offset,
+                            pitch_rad: f.tilt.pitch_rad,
+                            foot_force_n: f.foot_force_n,
+                        });
+                    }
                     if g.is_multiple_of(ticks_per_step) {
                         // Act on the present: read what queued while this task was busy,
                         // and if even the newest frame is old, wait (briefly) for a fresh one.
@@ -322,7 +350,10 @@ async fn walk(
                         let newest = frames.newest.as_ref().unwrap_or(&start);
                         let sensed = Sensed {
                             roll_rad: newest.tilt.roll_rad - roll_offset,
-                            lateral_velocity_m_s: newest.truth.map_or(0.0, |t| t.velocity_m_s[1]),
+                            lateral_velocity_m_s: match task.state {
+                                StateKind::Four => newest.truth.map_or(0.0, |t| t.velocity_m_s[1]),
+                                StateKind::Three | StateKind::FourEstimated => velocity.lateral_m_s(),
+                            },
                         };
                         let delta = actor.act(&walker, &sensed, &mut rng);
                         walker.act(delta);

@@ -50,11 +50,16 @@ fn free_port() -> u16 {
 /// Starts `robot-server` with the simulated robot on a free loopback port; returns it and the
 /// address once it listens.
 async fn start_server() -> (Server, String) {
+    start_server_with("sim").await
+}
+
+/// [`start_server`] with the backend `backend`.
+async fn start_server_with(backend: &str) -> (Server, String) {
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
     let server = Server(
         Command::new(robot_server_binary())
-            .args(["--backend", "sim", "--listen", &addr])
+            .args(["--backend", backend, "--listen", &addr])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -104,4 +109,28 @@ async fn three_seconds_of_the_vendor_walk_over_tcp_on_the_simulated_robot() {
     assert_eq!(report.fell, None, "the first 3 s of the 100% walk stand: {report:?}");
     assert!(report.walked_m.is_some_and(|w| w > 0.02), "the simulated robot moved forward: {report:?}");
     assert!(report.steps >= 1, "{report:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_policy_on_the_true_lateral_velocity_is_refused_by_a_server_without_truth() {
+    // The mock backend, like the real robot, sends no ground truth.
+    let (_server, addr) = start_server_with("mock").await;
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let gait = controller::pcpg::gait::Gait::load(&root.join("config/hoap2/gait.json"), None).expect("gait");
+    let mut policy =
+        controller::balance::policy::PolicyFile::load(&root.join("config/hoap2/balance-policy.bin")).expect("policy");
+    policy.task.state = controller::balance::env::StateKind::Four;
+    let plan = controller::walk::WalkPlan { speed: 1.5, seconds: 1.0, push: None, clock: Default::default() };
+    let refused =
+        controller::walk::walk_remote(&addr, None, gait.clone(), &policy, &plan, std::future::pending(), |_| {})
+            .await
+            .expect_err("refused");
+    assert!(matches!(refused, controller::walk::WalkError::NeedsTruth), "{refused}");
+    assert!(refused.to_string().contains("four_estimated"), "{refused}");
+    // The same policy on the robot's own estimate walks (the mock robot cannot fall).
+    policy.task.state = controller::balance::env::StateKind::FourEstimated;
+    let report = controller::walk::walk_remote(&addr, None, gait, &policy, &plan, std::future::pending(), |_| {})
+        .await
+        .expect("the walk runs");
+    assert!(report.walked_s >= 1.0 && report.agent_steps > 10, "{report:?}");
 }

@@ -151,16 +151,39 @@ impl Kinematics {
         Isometry3::from_parts(Translation3::new(xy_m[0], xy_m[1], z), rotation)
     }
 
+    /// The index of the body named `name`, for [`body_frame`](Self::body_frame).
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// One body's frame in the world, the torso at `torso` and the joints at `angles`: the same
+    /// as its entry in [`body_poses`](Self::body_poses), without allocating. An index past the
+    /// last body gives the torso's frame.
+    pub fn body_frame(&self, body: usize, torso: &Isometry3<f64>, angles: &JointAngles) -> Isometry3<f64> {
+        match self.bodies.get(body) {
+            Some(b) => match b.parent {
+                Some(p) => self.body_frame(p, torso, angles) * b.offset * Self::joint_motion(b, angles),
+                None => *torso,
+            },
+            None => *torso,
+        }
+    }
+
+    /// The motion of a body's hinge at `angles`, in the body's frame.
+    fn joint_motion(b: &Body, angles: &JointAngles) -> Isometry3<f64> {
+        match b.hinge {
+            None => Isometry3::identity(),
+            Some((j, anchor, axis)) => {
+                let a = anchor.coords;
+                Translation3::from(a) * UnitQuaternion::from_axis_angle(&axis, angles[j]) * Translation3::from(-a)
+            }
+        }
+    }
+
     fn frames(&self, torso: &Isometry3<f64>, angles: &JointAngles) -> Vec<Isometry3<f64>> {
         let mut frames: Vec<Isometry3<f64>> = Vec::with_capacity(self.bodies.len());
         for b in &self.bodies {
-            let joint = match b.hinge {
-                None => Isometry3::identity(),
-                Some((j, anchor, axis)) => {
-                    let a = anchor.coords;
-                    Translation3::from(a) * UnitQuaternion::from_axis_angle(&axis, angles[j]) * Translation3::from(-a)
-                }
-            };
+            let joint = Self::joint_motion(b, angles);
             frames.push(match b.parent {
                 // Parents come first in the model's flat list.
                 Some(p) => frames[p] * b.offset * joint,

@@ -17,6 +17,12 @@ fn disagreement(sim: &mut Sim, fk: &Kinematics) -> (f64, f64) {
     let at = Isometry3::from_parts(Translation3::from(torso.position_m), torso.rotation);
     let placed = fk.body_poses(&at, &s.joint_angle_rad);
     assert_eq!(placed.len(), engine.len());
+    // One body at a time, without the list, places each body in the same place.
+    for (k, p) in placed.iter().enumerate() {
+        assert_eq!(fk.body_index(&p.name), Some(k));
+        let one = fk.body_frame(k, &at, &s.joint_angle_rad);
+        assert!((one.translation.vector - p.position_m).norm() < 1e-12 && one.rotation.angle_to(&p.rotation) < 1e-12);
+    }
     let (mut far, mut turned) = (0.0_f64, 0.0_f64);
     for p in &placed {
         let e = engine.iter().find(|b| b.name == p.name).unwrap_or_else(|| panic!("{} not in the engine", p.name));

@@ -12,7 +12,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::env::TraceRow;
+use super::env::{StateKind, TraceRow};
 use super::policy::LinearPolicy;
 use crate::plot::{Chart, Series};
 
@@ -62,13 +62,43 @@ fn least_squares(names: Vec<&'static str>, x: &[Vec<f64>], y: &[f64]) -> Option<
     })
 }
 
-/// Both regressions of a traced episode: (relative, absolute).
-pub fn regressions(trace: &[TraceRow]) -> (Option<Regression>, Option<Regression>) {
-    let tilt: Vec<f64> = trace.iter().map(|r| r.tilt_rad).collect();
-    let phase: Vec<f64> = trace.iter().map(|r| r.phase_rad).collect();
-    let vel: Vec<f64> = trace.iter().map(|r| r.lateral_velocity_m_s).collect();
-    let feedback: Vec<f64> = trace.iter().map(|r| r.feedback).collect();
-    let previous: Vec<f64> = std::iter::once(0.0).chain(feedback.iter().copied()).take(feedback.len()).collect();
+/// Which lateral velocity the regressions read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocitySource {
+    /// The simulator's truth (world y): the fitted policies cannot run on the robot.
+    Truth,
+    /// The robot's own estimate ([`super::velocity`]): the fitted policies can.
+    Estimated,
+}
+
+impl VelocitySource {
+    /// The state a policy fitted on this velocity reads.
+    pub fn state(self) -> StateKind {
+        match self {
+            VelocitySource::Truth => StateKind::Four,
+            VelocitySource::Estimated => StateKind::FourEstimated,
+        }
+    }
+
+    fn of(self, row: &TraceRow) -> f64 {
+        match self {
+            VelocitySource::Truth => row.lateral_velocity_m_s,
+            VelocitySource::Estimated => row.estimated_lateral_velocity_m_s,
+        }
+    }
+}
+
+/// Both regressions over traced episodes, on the lateral velocity of `velocity`: (relative,
+/// absolute). Each episode's first step has no previous feedback but zero.
+pub fn regressions(traces: &[Vec<TraceRow>], velocity: VelocitySource) -> (Option<Regression>, Option<Regression>) {
+    let rows = || traces.iter().flatten();
+    let tilt: Vec<f64> = rows().map(|r| r.tilt_rad).collect();
+    let phase: Vec<f64> = rows().map(|r| r.phase_rad).collect();
+    let vel: Vec<f64> = rows().map(|r| velocity.of(r)).collect();
+    let feedback: Vec<f64> = rows().map(|r| r.feedback).collect();
+    let previous: Vec<f64> =
+        traces.iter().flat_map(|t| std::iter::once(0.0).chain(t.iter().map(|r| r.feedback)).take(t.len())).collect();
     let change: Vec<f64> = feedback.iter().zip(&previous).map(|(f, p)| f - p).collect();
     let relative = least_squares(
         vec!["lateral tilt", "previous feedback", "phase", "lateral velocity"],
@@ -121,11 +151,12 @@ pub fn fig_4_8(trace: &[TraceRow], open_loop: &[(f64, f64)]) -> Chart {
     }
 }
 
-/// Fig. 4.9: the feedback against the phase, with the absolute linear model beside it.
-pub fn fig_4_9(trace: &[TraceRow], model: Option<&Regression>) -> Chart {
+/// Fig. 4.9: the feedback against the phase, with the absolute linear model (fitted on
+/// `velocity`) beside it.
+pub fn fig_4_9(trace: &[TraceRow], model: Option<&Regression>, velocity: VelocitySource) -> Chart {
     let mut s = vec![series("learnt feedback", trace.iter().map(|r| (r.phase_rad, r.feedback)).collect(), true)];
     if let Some(m) = model {
-        let fit = trace.iter().map(|r| (r.phase_rad, predict(m, &[r.tilt_rad, r.phase_rad, r.lateral_velocity_m_s])));
+        let fit = trace.iter().map(|r| (r.phase_rad, predict(m, &[r.tilt_rad, r.phase_rad, velocity.of(r)])));
         s.push(series("linear model", fit.collect(), true));
     }
     Chart {
@@ -137,16 +168,16 @@ pub fn fig_4_9(trace: &[TraceRow], model: Option<&Regression>) -> Chart {
     }
 }
 
-/// Fig. 4.10: the feedback against the tilt and against the lateral velocity, with the linear
-/// model.
-pub fn fig_4_10(trace: &[TraceRow], model: Option<&Regression>) -> [Chart; 2] {
-    let fit = |x: fn(&TraceRow) -> f64| -> Option<Series> {
+/// Fig. 4.10: the feedback against the tilt and against the lateral velocity of `velocity`,
+/// with the linear model fitted on it.
+pub fn fig_4_10(trace: &[TraceRow], model: Option<&Regression>, velocity: VelocitySource) -> [Chart; 2] {
+    let fit = |x: &dyn Fn(&TraceRow) -> f64| -> Option<Series> {
         model.map(|m| {
-            let pts = trace.iter().map(|r| (x(r), predict(m, &[r.tilt_rad, r.phase_rad, r.lateral_velocity_m_s])));
+            let pts = trace.iter().map(|r| (x(r), predict(m, &[r.tilt_rad, r.phase_rad, velocity.of(r)])));
             series("linear model", pts.collect(), true)
         })
     };
-    let against = |title: &str, x_label: &str, x: fn(&TraceRow) -> f64| Chart {
+    let against = |title: &str, x_label: &str, x: &dyn Fn(&TraceRow) -> f64| Chart {
         title: title.into(),
         x_label: x_label.into(),
         y_label: "feedback F".into(),
@@ -156,11 +187,14 @@ pub fn fig_4_10(trace: &[TraceRow], model: Option<&Regression>) -> [Chart; 2] {
         markers: Vec::new(),
     };
     [
-        against("Feedback against lateral tilt (Fig. 4.10, left)", "estimated lateral tilt (rad)", |r| r.tilt_rad),
+        against("Feedback against lateral tilt (Fig. 4.10, left)", "estimated lateral tilt (rad)", &|r| r.tilt_rad),
         against(
             "Feedback against lateral velocity (Fig. 4.10, right)",
-            "lateral velocity of the upper body (m/s)",
-            |r| r.lateral_velocity_m_s,
+            match velocity {
+                VelocitySource::Truth => "lateral velocity of the upper body, true (m/s)",
+                VelocitySource::Estimated => "lateral velocity of the upper body, estimated (m/s)",
+            },
+            &|r| velocity.of(r),
         ),
     ]
 }
@@ -174,7 +208,16 @@ pub fn fig_4_11(trace: &[TraceRow]) -> Chart {
         series: vec![
             series("feedback F", trace.iter().map(|r| (r.t_s, r.feedback)).collect(), false),
             series("lateral tilt (rad)", trace.iter().map(|r| (r.t_s, r.tilt_rad)).collect(), false),
-            series("lateral velocity (m/s)", trace.iter().map(|r| (r.t_s, r.lateral_velocity_m_s)).collect(), false),
+            series(
+                "lateral velocity, true (m/s)",
+                trace.iter().map(|r| (r.t_s, r.lateral_velocity_m_s)).collect(),
+                false,
+            ),
+            series(
+                "lateral velocity, estimated (m/s)",
+                trace.iter().map(|r| (r.t_s, r.estimated_lateral_velocity_m_s)).collect(),
+                false,
+            ),
         ],
         markers: Vec::new(),
     }

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use sim_backend::recording::{RecordingError, SimRecorder};
 use sim_backend::{Sim, SimConfig, SimError};
 
+use super::velocity::{TIME_CONSTANT_S, VelocityEstimator, VelocityInput};
 use super::walker::{FeedbackConfig, Pathway, Sensed, TICK_S, TICKS_PER_STEP, Walker};
 use crate::pcpg::gait::Gait;
 use crate::rl::env::{Environment, Obs, Step};
@@ -31,8 +32,22 @@ use crate::rl::env::{Environment, Obs, Step};
 pub enum StateKind {
     /// Phase of the first oscillator, lateral tilt, previous feedback (runs 1 and 4).
     Three,
-    /// The same and the upper body's lateral velocity (runs 2 and 3).
+    /// The same and the upper body's lateral velocity (runs 2 and 3), the simulator's truth:
+    /// policies on it cannot run on the robot.
     Four,
+    /// The same four, the lateral velocity estimated from joint angles, tilt and foot forces
+    /// ([`super::velocity`]), as the robot can.
+    FourEstimated,
+}
+
+impl StateKind {
+    /// How many values the agent sees.
+    pub fn dims(self) -> usize {
+        match self {
+            StateKind::Three => 3,
+            StateKind::Four | StateKind::FourEstimated => 4,
+        }
+    }
 }
 
 /// One push of an evaluation episode.
@@ -159,7 +174,7 @@ impl TaskConfig {
         let l = self.feedback.limit;
         let mut lo = vec![0.0, -0.2, -l];
         let mut hi = vec![std::f64::consts::TAU, 0.2, l];
-        if self.state == StateKind::Four {
+        if self.state.dims() == 4 {
             lo.push(-0.3);
             hi.push(0.3);
         }
@@ -186,6 +201,7 @@ pub struct BalanceEnv {
     walker: Walker,
     cfg: TaskConfig,
     tilt: TiltEstimator,
+    velocity: VelocityEstimator,
     interp: Interpolator,
     sample: SensorSample,
     steps: usize,
@@ -216,8 +232,11 @@ pub struct TraceRow {
     pub tilt_rad: f64,
     /// True lateral tilt (rad), for comparison.
     pub true_roll_rad: f64,
-    /// Lateral velocity of the upper body, true (m/s).
+    /// Lateral velocity of the upper body, true (m/s, world y).
     pub lateral_velocity_m_s: f64,
+    /// Lateral velocity of the upper body as the robot estimates it ([`super::velocity`]; m/s,
+    /// across its heading).
+    pub estimated_lateral_velocity_m_s: f64,
     /// The feedback after this step's action.
     pub feedback: f64,
     /// The left hip-roll PCPG's output (rad).
@@ -235,6 +254,7 @@ impl BalanceEnv {
         Ok(BalanceEnv {
             interp: Interpolator::new(&start, sim.step_s()),
             tilt: TiltEstimator::new(cfg.tilt_filter(), [0.0; 3]),
+            velocity: VelocityEstimator::hoap2(TIME_CONSTANT_S),
             sample: SensorSample::default(),
             sim,
             walker,
@@ -298,9 +318,19 @@ impl BalanceEnv {
         EpisodeOutcome { steps: self.steps, fell: self.fell, walked_m: t.position_m[0], drift_m: t.position_m[1] }
     }
 
-    /// What the walker sees now.
+    /// What the walker sees now: the lateral velocity is the truth's for [`StateKind::Four`],
+    /// the estimate's otherwise.
     pub fn sensed(&self) -> Sensed {
-        Sensed { roll_rad: self.tilt.tilt().roll_rad, lateral_velocity_m_s: self.sim.truth().velocity_m_s[1] }
+        let lateral_velocity_m_s = match self.cfg.state {
+            StateKind::Four => self.sim.truth().velocity_m_s[1],
+            StateKind::Three | StateKind::FourEstimated => self.velocity.lateral_m_s(),
+        };
+        Sensed { roll_rad: self.tilt.tilt().roll_rad, lateral_velocity_m_s }
+    }
+
+    /// The lateral velocity as the robot estimates it now (m/s).
+    pub fn estimated_lateral_velocity_m_s(&self) -> f64 {
+        self.velocity.lateral_m_s()
     }
 
     /// EXPERIMENT: estimated pitch.
@@ -349,7 +379,9 @@ impl BalanceEnv {
 pub fn observation(walker: &Walker, sensed: &Sensed, state: StateKind) -> Obs {
     match state {
         StateKind::Three => Obs::new(&[walker.phase(), sensed.roll_rad, walker.feedback()]),
-        StateKind::Four => Obs::new(&[walker.phase(), sensed.roll_rad, walker.feedback(), sensed.lateral_velocity_m_s]),
+        StateKind::Four | StateKind::FourEstimated => {
+            Obs::new(&[walker.phase(), sensed.roll_rad, walker.feedback(), sensed.lateral_velocity_m_s])
+        }
     }
 }
 
@@ -359,10 +391,7 @@ impl Environment for BalanceEnv {
     }
 
     fn obs_dim(&self) -> usize {
-        match self.cfg.state {
-            StateKind::Three => 3,
-            StateKind::Four => 4,
-        }
+        self.cfg.state.dims()
     }
 
     fn num_actions(&self) -> usize {
@@ -403,6 +432,7 @@ impl Environment for BalanceEnv {
             calibrator.add(self.sample.gyro_rad_s);
         }
         self.tilt = TiltEstimator::new(self.cfg.tilt_filter(), calibrator.mean());
+        self.velocity.reset();
         self.steps = 0;
         self.time_s = 0.0;
         self.fell = false;
@@ -437,6 +467,14 @@ impl BalanceEnv {
             for _ in 0..self.physics_per_tick {
                 self.physics_step();
             }
+            let tilt = self.tilt.tilt();
+            self.velocity.update(&VelocityInput {
+                time_s: self.time_s,
+                joint_angle_rad: &self.sample.joint_angle_rad,
+                roll_rad: tilt.roll_rad,
+                pitch_rad: tilt.pitch_rad,
+                foot_force_n: self.sample.foot_force_n,
+            });
             if self.sim.fall().is_some() {
                 self.fell = true;
                 break;
@@ -453,6 +491,7 @@ impl BalanceEnv {
                 tilt_rad: roll,
                 true_roll_rad: truth.roll_pitch_yaw_rad[0],
                 lateral_velocity_m_s: truth.velocity_m_s[1],
+                estimated_lateral_velocity_m_s: self.velocity.lateral_m_s(),
                 feedback: self.walker.feedback(),
                 hip_roll_rad: net.output(1),
             });

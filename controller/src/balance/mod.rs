@@ -3,6 +3,8 @@
 //! - [`walker`]: the PCPG gait with its lateral feedback, sensor readings in, joint targets out,
 //!   whatever the plant;
 //! - [`env`]: the task on the in-process simulation, as an [`crate::rl::env::Environment`];
+//! - [`velocity`]: the upper body's lateral velocity estimated from joint angles, tilt and foot
+//!   forces, for policies that must run on the robot;
 //! - [`policy`]: what sets the feedback (none, linear, learnt agents) and its versioned file;
 //! - [`train`]: the learning runs of Table 4.1, parallel and seeded;
 //! - [`eval`]: greedy evaluation over seeded, pushed, noisy episodes;
@@ -13,4 +15,5 @@ pub mod env;
 pub mod eval;
 pub mod policy;
 pub mod train;
+pub mod velocity;
 pub mod walker;

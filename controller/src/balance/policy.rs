@@ -154,10 +154,7 @@ impl PolicyFile {
     /// Checks that the policy fits its task.
     pub fn check(&self) -> Result<(), String> {
         let actions = self.task.actions.len();
-        let dims = match self.task.state {
-            StateKind::Three => 3,
-            StateKind::Four => 4,
-        };
+        let dims = self.task.state.dims();
         if actions == 0 {
             return Err("the task has no actions".into());
         }

@@ -82,7 +82,7 @@ pub fn rbf_features(task: &TaskConfig) -> AnyFeatures {
     let (lo, hi) = task.obs_bounds();
     let counts: &[usize] = match task.state {
         StateKind::Three => &[12, 9, 9],
-        StateKind::Four => &[12, 9, 9, 7],
+        StateKind::Four | StateKind::FourEstimated => &[12, 9, 9, 7],
     };
     // The bounds come from the task and every hi exceeds its lo.
     let grid = RbfGrid::new(&lo, &hi, counts, 0.7).expect("valid grid").periodic(0).normalized(true).cutoff(1.4);
@@ -201,10 +201,7 @@ pub fn train_sarsa(
 
 /// Fitted Q-iteration's constants for the balance run.
 pub fn fqi_params(state: StateKind) -> FqiParams {
-    let dims = match state {
-        StateKind::Three => 3,
-        StateKind::Four => 4,
-    };
+    let dims = state.dims();
     FqiParams {
         trees: ExtraTreesParams { trees: 20, k: dims + 1, n_min: 4 },
         iterations: 60,
@@ -231,14 +228,7 @@ pub fn train_fqi(
     let threads = rayon::current_num_threads().max(1);
     let envs = std::sync::Mutex::new(make_envs(gait, sim, task, threads)?);
     let params = fqi_params(task.state);
-    let mut q = FittedQ::new(
-        task.actions.len(),
-        match task.state {
-            StateKind::Three => 3,
-            StateKind::Four => 4,
-        },
-        params,
-    );
+    let mut q = FittedQ::new(task.actions.len(), task.state.dims(), params);
     let mut data: Vec<Transition> = Vec::new();
     let (mut history, mut wall) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
     let t0 = Instant::now();

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use controller::balance::env::{BalanceEnv, PushPlan, StateKind, TaskConfig};
+use controller::balance::env::{BalanceEnv, PushPlan, StateKind, TaskConfig, TraceRow};
 use controller::balance::eval::{self, EvalPlan, EvalReport};
 use controller::balance::policy::{BalancePolicy, LinearPolicy, PolicyFile};
 use controller::balance::train::{self, Algo, RunSpec};
@@ -77,6 +77,14 @@ pub struct AnalyseArgs {
     /// Episodes to evaluate each regression policy on.
     #[arg(long, default_value_t = 20)]
     episodes: usize,
+    /// Evaluation episodes the regressions are fitted to (the thesis: 1); the figures show the
+    /// first.
+    #[arg(long, default_value_t = 1)]
+    fit_episodes: usize,
+    /// The lateral velocity the regressions read: the simulator's truth, or the robot's own
+    /// estimate (then the fitted policies can run on the robot).
+    #[arg(long, value_enum, default_value = "truth")]
+    velocity: controller::balance::analysis::VelocitySource,
 }
 
 /// `balance probe`.
@@ -175,6 +183,11 @@ pub struct EvalArgs {
     /// Step cap per episode (default: the task's 2500).
     #[arg(long)]
     max_steps: Option<usize>,
+    /// Which lateral velocity a four-value policy reads: the simulator's truth, or the robot's
+    /// own estimate (default: what the policy was made on). Tells whether a policy learnt on
+    /// the truth could run on the robot.
+    #[arg(long, value_enum)]
+    velocity: Option<controller::balance::analysis::VelocitySource>,
     /// rapier: move the robot back to the origin once the torso is this far from it (m); 0:
     /// never, as before docs/decisions.md §47.
     #[arg(long, default_value_t = SimConfig::default().recentre_m)]
@@ -246,6 +259,7 @@ pub fn run(command: BalanceCommand) -> Result<()> {
 fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     use controller::balance::analysis;
     use controller::balance::walker::Walker;
+    use rayon::prelude::*;
     let path = a.policy.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_POLICY));
     let file = PolicyFile::load(&path)?;
     let gait = load_gait(&a.gait)?;
@@ -264,20 +278,36 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
         }
         open_loop.push((row.t_s, open.gait().network.output(1)));
     }
-    let (relative, absolute) = analysis::regressions(&trace);
+    if !(1..=1000).contains(&a.fit_episodes) {
+        bail!("--fit-episodes must be 1..=1000, got {}", a.fit_episodes);
+    }
+    // The traced episode, then the others the fit reads (episodes 1.. of the same plan).
+    let mut traces = vec![trace.clone()];
+    let more: Vec<Vec<TraceRow>> = (1..a.fit_episodes as u64)
+        .into_par_iter()
+        .map(|k| -> Result<Vec<TraceRow>> {
+            let mut env = plan.env(&gait, &sim, task)?;
+            Ok(eval::episode(&mut env, &file.policy, &plan, k, true).1)
+        })
+        .collect::<Result<_>>()?;
+    traces.extend(more);
+    let fitted_steps: usize = traces.iter().map(Vec::len).sum();
+    let (relative, absolute) = analysis::regressions(&traces, a.velocity);
+    // The fitted policies read the velocity they were fitted on.
+    let fitted_task = TaskConfig { state: a.velocity.state(), ..file.task.clone() };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let write = |name: &str, chart: &controller::plot::Chart| -> Result<()> {
         let p = a.out.join(name);
         std::fs::write(&p, chart.to_svg(900.0, 450.0)).with_context(|| format!("writing {}", p.display()))
     };
     write("fig-4-8-pcpg-output.svg", &analysis::fig_4_8(&trace, &open_loop))?;
-    write("fig-4-9-feedback-phase.svg", &analysis::fig_4_9(&trace, absolute.as_ref()))?;
-    let [tilt, vel] = analysis::fig_4_10(&trace, absolute.as_ref());
+    write("fig-4-9-feedback-phase.svg", &analysis::fig_4_9(&trace, absolute.as_ref(), a.velocity))?;
+    let [tilt, vel] = analysis::fig_4_10(&trace, absolute.as_ref(), a.velocity);
     write("fig-4-10-feedback-tilt.svg", &tilt)?;
     write("fig-4-10-feedback-velocity.svg", &vel)?;
     write("fig-4-11-time-series.svg", &analysis::fig_4_11(&trace))?;
     let evaluate = |l: LinearPolicy| -> Result<EvalReport> {
-        Ok(eval::evaluate(&gait, &sim, &file.task, &BalancePolicy::Linear(l), &plan)?.0)
+        Ok(eval::evaluate(&gait, &sim, &fitted_task, &BalancePolicy::Linear(l), &plan)?.0)
     };
     let relative_eval = relative.as_ref().map(|r| evaluate(analysis::relative_policy(r))).transpose()?;
     let absolute_eval = absolute.as_ref().map(|r| evaluate(analysis::absolute_policy(r))).transpose()?;
@@ -289,7 +319,7 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     ] {
         if let Some(l) = policy {
             let file =
-                PolicyFile { task: file.task.clone(), policy: BalancePolicy::Linear(l), made_by: made_by.clone() };
+                PolicyFile { task: fitted_task.clone(), policy: BalancePolicy::Linear(l), made_by: made_by.clone() };
             file.save(&a.out.join(name))?;
         }
     }
@@ -297,8 +327,11 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     struct Analysis {
         policy: String,
         engine: EngineKind,
+        velocity: analysis::VelocitySource,
         traced_steps: usize,
         traced_fell: bool,
+        fit_episodes: usize,
+        fitted_steps: usize,
         relative_regression: Option<analysis::Regression>,
         absolute_regression: Option<analysis::Regression>,
         relative_policy: Option<EvalReport>,
@@ -311,8 +344,11 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
         serde_json::to_string(&Analysis {
             policy: path.display().to_string(),
             engine: a.engine,
+            velocity: a.velocity,
             traced_steps: outcome.steps,
             traced_fell: outcome.fell,
+            fit_episodes: a.fit_episodes,
+            fitted_steps,
             relative_regression: relative,
             absolute_regression: absolute,
             relative_policy: relative_eval,
@@ -548,6 +584,12 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     let policy = if a.no_feedback { BalancePolicy::None } else { file.policy.clone() };
     if let Some(m) = a.max_steps {
         task.max_steps = m;
+    }
+    if let Some(v) = a.velocity {
+        if task.state == StateKind::Three {
+            bail!("--velocity: the policy in {} reads no lateral velocity", path.display());
+        }
+        task.state = v.state();
     }
     let final_speed = a.speed.unwrap_or(task.speed);
     if let Some(s) = a.start_speed {
