@@ -51,6 +51,8 @@ def evaluate(args, extra, feedback):
            "--episodes", str(args.episodes), "--seed", str(args.seed)] + extra
     if args.policy:
         cmd += ["--policy", str(args.policy)]
+    if args.velocity and feedback:
+        cmd += ["--velocity", args.velocity]
     if not feedback:
         cmd.append("--no-feedback")
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
@@ -75,6 +77,8 @@ def main():
     ap.add_argument("--controller", type=Path, default=ROOT / "target" / "release" / "controller")
     ap.add_argument("--policy", type=Path, help="the policy file (default: the shipped one)")
     ap.add_argument("--no-baseline", action="store_true", help="leave out the no-feedback runs")
+    ap.add_argument("--velocity", choices=["truth", "estimated"],
+                    help="the lateral velocity a four-value policy reads (default: the one it was made on)")
     args = ap.parse_args()
     baseline = None if args.no_baseline else False
 

@@ -241,4 +241,38 @@ mod tests {
         assert!((r.coefficients[1] - 3.0).abs() < 1e-9 && r.mse < 1e-18);
         assert!((r.coefficients_over_sd[0] - (-2.0 / r.regressor_sd[0])).abs() < 1e-9);
     }
+
+    #[test]
+    fn pooled_episodes_each_start_from_no_feedback() {
+        // Two episodes of a known relative law, ΔF = 0.05 − 0.2·F_prev + 0.3·tilt − 0.1·v, each
+        // from F = 0: the pooled fit recovers it exactly only if each episode's first step has
+        // no previous feedback but zero.
+        let episode = |k: f64| -> Vec<TraceRow> {
+            let mut f = 0.0;
+            (0..40)
+                .map(|i| {
+                    let t = f64::from(i);
+                    let (tilt, v) = ((t * 0.7 + k).sin() * 0.05, (t * 0.3 + k).cos() * 0.1);
+                    f += 0.05 - 0.2 * f + 0.3 * tilt - 0.1 * v;
+                    TraceRow {
+                        t_s: t * 0.064,
+                        phase_rad: (t * 0.37 + k).rem_euclid(std::f64::consts::TAU),
+                        tilt_rad: tilt,
+                        true_roll_rad: tilt,
+                        lateral_velocity_m_s: 0.0,
+                        estimated_lateral_velocity_m_s: v,
+                        feedback: f,
+                        hip_roll_rad: 0.0,
+                    }
+                })
+                .collect()
+        };
+        let (relative, _) = regressions(&[episode(0.0), episode(1.0)], VelocitySource::Estimated);
+        let r = relative.expect("regular");
+        let want = [0.3, -0.2, 0.0, -0.1];
+        assert!((r.intercept - 0.05).abs() < 1e-9, "{r:?}");
+        for (c, w) in r.coefficients.iter().zip(want) {
+            assert!((c - w).abs() < 1e-9, "{r:?}");
+        }
+    }
 }

@@ -130,6 +130,10 @@ pub struct TrainArgs {
     /// the thesis loaded earlier runs' episodes.
     #[arg(long)]
     prior: Option<PathBuf>,
+    /// Runs 2 and 3: the lateral velocity the agent reads, the simulator's truth (the thesis) or
+    /// the robot's own estimate (then the policy can run on the robot).
+    #[arg(long, value_enum, default_value = "truth")]
+    velocity: controller::balance::analysis::VelocitySource,
 }
 
 /// `balance eval`.
@@ -456,6 +460,11 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         }
         spec.episodes = e;
     }
+    if spec.task.state != StateKind::Three {
+        spec.task.state = a.velocity.state();
+    } else if a.velocity != controller::balance::analysis::VelocitySource::Truth {
+        bail!("--velocity: run {} reads no lateral velocity", a.run);
+    }
     let gait = load_gait(&a.gait)?;
     let sim = sim_config(a.engine, spec.physics_ms);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -521,12 +530,13 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         .with_context(|| format!("writing {}", curve_svg.display()))?;
     let policy_path = stem.with_extension("policy");
     let made_by = format!(
-        "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}{}",
+        "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}{}{}",
         a.run,
         a.seed,
         spec.episodes,
         a.engine,
         a.task,
+        if spec.task.state == StateKind::FourEstimated { " --velocity estimated" } else { "" },
         a.prior.as_ref().map(|p| format!(" --prior {}", p.display())).unwrap_or_default()
     )
     .to_lowercase();
