@@ -198,15 +198,20 @@ fn window_statistics_follow_the_thesis_measure() {
 }
 
 #[test]
-fn the_shipped_policy_walks_further_than_no_feedback_at_150_percent() {
-    // rapier, 1 ms: 16 s episodes, two seeds each, with noise and no push.
-    let file = shipped();
-    let mut task = file.task.clone();
-    task.max_steps = 250;
+fn the_shipped_policies_walk_further_than_no_feedback_at_150_percent() {
+    // rapier, 1 ms: 16 s episodes, two seeds each, with noise and no push. The tuned constant,
+    // and the linear fit of a learnt policy that reads the estimated lateral velocity.
+    let fit = PolicyFile::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/balance-policy-fit.bin"))
+        .expect("the shipped fit loads");
+    assert_eq!(fit.task.state, StateKind::FourEstimated);
     let plan = EvalPlan { push: None, ..EvalPlan::standard(2, 3) };
     let sim = SimConfig::default();
-    let (policy, _) = evaluate(&gait(), &sim, &task, &file.policy, &plan).expect("evaluates");
-    let (none, _) = evaluate(&gait(), &sim, &task, &BalancePolicy::None, &plan).expect("evaluates");
-    assert!(none.falls == 2 && none.mean_steps < 120.0, "no feedback: {none:?}");
-    assert!(policy.falls == 0 && policy.mean_steps == 250.0, "the shipped policy: {policy:?}");
+    for file in [shipped(), fit] {
+        let mut task = file.task.clone();
+        task.max_steps = 250;
+        let (policy, _) = evaluate(&gait(), &sim, &task, &file.policy, &plan).expect("evaluates");
+        let (none, _) = evaluate(&gait(), &sim, &task, &BalancePolicy::None, &plan).expect("evaluates");
+        assert!(none.falls == 2 && none.mean_steps < 120.0, "no feedback: {none:?}");
+        assert!(policy.falls == 0 && policy.mean_steps == 250.0, "{}: {policy:?}", file.made_by);
+    }
 }

@@ -1,6 +1,7 @@
 //! `controller play` and `controller walk` against the real `robot-server` binary with the
 //! simulated HOAP-2, over loopback: three seconds of the vendor walk at 100%, and the balanced
-//! walk at 150% for 10 s where the open-loop playback falls within 3 s.
+//! walk at 150% for 10 s (with either shipped policy) where the open-loop playback falls within
+//! 3 s.
 
 use std::net::TcpListener;
 use std::path::PathBuf;
@@ -75,7 +76,7 @@ async fn start_server_with(backend: &str) -> (Server, String) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_balanced_walk_stands_ten_seconds_at_150_percent_where_playback_falls_within_three() {
+async fn the_balanced_walks_stand_ten_seconds_at_150_percent_where_playback_falls_within_three() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let (_server, addr) = start_server().await;
     let gait = controller::pcpg::gait::Gait::load(&root.join("config/hoap2/gait.json"), None).expect("gait");
@@ -90,6 +91,15 @@ async fn the_balanced_walk_stands_ten_seconds_at_150_percent_where_playback_fall
     // On a loaded 2-core machine (tests run in parallel) a command may miss its 8 ms slot now and
     // then; the server's watchdog (50 ms) never fires, or the walk would have failed.
     assert!(report.late_commands * 100 <= report.commands, "{report:?}");
+    // The linear fit of a learnt policy, on the lateral velocity the controller estimates from
+    // the frames.
+    let gait = controller::pcpg::gait::Gait::load(&root.join("config/hoap2/gait.json"), None).expect("gait");
+    let fit = controller::balance::policy::PolicyFile::load(&root.join("config/hoap2/balance-policy-fit.bin"))
+        .expect("policy");
+    let report = controller::walk::walk_remote(&addr, None, gait, &fit, &plan, std::future::pending(), |_| {})
+        .await
+        .expect("the walk runs");
+    assert!(!report.fell && report.walked_s >= 10.0, "{report:?}");
     // The same server, the vendor file at 150%, open loop: down within 3 s.
     let motion = Motion::load(&root.join("config/hoap2/walk.csv")).expect("walk");
     let fall = controller::play::play_remote(&addr, None, &motion, 1.5, Some(5.0)).await.expect("playback runs");
