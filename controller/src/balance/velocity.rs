@@ -5,7 +5,8 @@
 //! that turns with the torso's estimated roll and pitch but not its heading (nothing senses the
 //! heading). The foot bearing more weight is taken to stand still, so the torso moves as minus
 //! that foot's motion in this frame. The velocity is that motion's change between two samples,
-//! taken with the same foot at both, through a first-order low pass. Its lateral component is
+//! taken with the same foot at both, through a first-order low pass whose time constant the
+//! task sets to zero (a filter only lagged the estimate). Its lateral component is
 //! across the robot's heading; the simulator's truth gives the world's y, which differs from it
 //! by the heading's turn.
 
