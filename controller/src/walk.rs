@@ -9,9 +9,9 @@
 //! starts; the lateral velocity, for policies that use it, is the controller's own estimate from
 //! the frames' joint angles, tilt and foot forces ([`crate::balance::velocity`], fed every tick)
 //! or, for policies learnt on the simulator's truth, the truth in the frame (a real robot sends
-//! none, and such a policy is refused before the robot moves). Before the gait starts, the walker brings the robot from
-//! wherever it stands to the gait's start stance in 2 s and holds it 1 s, as the in-process
-//! episodes start from that stance settled.
+//! none, and such a policy is refused before the robot moves). Before the gait starts, the
+//! walker brings the robot from wherever it stands to the gait's start stance in 2 s and holds
+//! it 1 s, as the in-process episodes start from that stance settled.
 
 use std::time::Duration;
 
