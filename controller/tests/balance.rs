@@ -201,8 +201,10 @@ fn window_statistics_follow_the_thesis_measure() {
 fn the_shipped_policies_walk_further_than_no_feedback_at_150_percent() {
     // rapier, 1 ms: 16 s episodes, two seeds each, with noise and no push. The tuned constant,
     // and the linear fit of a learnt policy that reads the estimated lateral velocity.
-    let fit = PolicyFile::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/balance-policy-fit.bin"))
-        .expect("the shipped fit loads");
+    let fit = PolicyFile::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/balance-policy-fit.bin"),
+    )
+    .expect("the shipped fit loads");
     assert_eq!(fit.task.state, StateKind::FourEstimated);
     let plan = EvalPlan { push: None, ..EvalPlan::standard(2, 3) };
     let sim = SimConfig::default();
