@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 
 use proto::motion::Motion;
 
-/// Builds the workspace's binaries (same profile as this test, and the same feature set as a
-/// workspace build, so nothing is rebuilt after `cargo build --workspace`) and returns the path
-/// of `robot-server`.
+/// Builds the workspace's binaries and returns the path of `robot-server`. All targets, as the
+/// test command's `cargo build --workspace --all-targets` and `cargo test --workspace` build
+/// them: with `--bins` alone the dependencies' features differ (no dev-dependencies to unify
+/// with), and a fresh clone rebuilt half the workspace here, two minutes on two cores.
 fn robot_server_binary() -> PathBuf {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut cargo = Command::new(env!("CARGO"));
-    cargo.args(["build", "-q", "--workspace", "--bins"]).current_dir(&root);
+    cargo.args(["build", "-q", "--workspace", "--all-targets"]).current_dir(&root);
     // Run it as a plain `cargo build` would be run: without the variables cargo sets for this
     // test, which build scripts may watch and which would then rebuild the world.
     for (key, _) in std::env::vars_os() {
