@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use controller::balance::env::{BalanceEnv, PushPlan, StateKind, TaskConfig, TraceRow};
+use controller::balance::env::{BalanceEnv, EpisodeOutcome, PushPlan, StateKind, TaskConfig, TraceRow};
 use controller::balance::eval::{self, EvalPlan, EvalReport};
 use controller::balance::policy::{BalancePolicy, LinearPolicy, PolicyFile};
 use controller::balance::train::{self, Algo, RunSpec};
@@ -270,31 +270,31 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
     let sim = sim_config(a.engine, 1.0);
     let plan = EvalPlan::standard(a.episodes, a.seed);
     let task = &file.task;
-    let mut env = plan.env(&gait, &sim, task)?;
-    let (outcome, trace) = eval::episode(&mut env, &file.policy, &plan, 0, true);
+    if !(1..=1000).contains(&a.fit_episodes) {
+        bail!("--fit-episodes must be 1..=1000, got {}", a.fit_episodes);
+    }
+    // The episodes the fit reads, traced; the first is the one the figures show.
+    drop(plan.env(&gait, &sim, task)?);
+    let (outcomes, traces): (Vec<EpisodeOutcome>, Vec<Vec<TraceRow>>) = (0..a.fit_episodes as u64)
+        .into_par_iter()
+        .map_init(
+            // Every environment builds once the first did: same configuration.
+            || plan.env(&gait, &sim, task).ok(),
+            |env, k| env.as_mut().map(|env| eval::episode(env, &file.policy, &plan, k, true)),
+        )
+        .flatten()
+        .unzip();
+    let (outcome, trace) = (outcomes[0], &traces[0]);
     // The same walker without feedback, tick by tick, for Fig. 4.8.
     let mut open = Walker::new(gait.clone(), task.speed, task.start_phase_rad, task.feedback);
     let ticks = task.feedback.ticks_per_step;
     let mut open_loop = Vec::with_capacity(trace.len());
-    for row in &trace {
+    for row in trace {
         for _ in 0..ticks {
             open.tick();
         }
         open_loop.push((row.t_s, open.gait().network.output(1)));
     }
-    if !(1..=1000).contains(&a.fit_episodes) {
-        bail!("--fit-episodes must be 1..=1000, got {}", a.fit_episodes);
-    }
-    // The traced episode, then the others the fit reads (episodes 1.. of the same plan).
-    let mut traces = vec![trace.clone()];
-    let more: Vec<Vec<TraceRow>> = (1..a.fit_episodes as u64)
-        .into_par_iter()
-        .map(|k| -> Result<Vec<TraceRow>> {
-            let mut env = plan.env(&gait, &sim, task)?;
-            Ok(eval::episode(&mut env, &file.policy, &plan, k, true).1)
-        })
-        .collect::<Result<_>>()?;
-    traces.extend(more);
     let fitted_steps: usize = traces.iter().map(Vec::len).sum();
     let (relative, absolute) = analysis::regressions(&traces, a.velocity);
     // The fitted policies read the velocity they were fitted on.
@@ -304,12 +304,12 @@ fn analyse_cmd(a: AnalyseArgs) -> Result<()> {
         let p = a.out.join(name);
         std::fs::write(&p, chart.to_svg(900.0, 450.0)).with_context(|| format!("writing {}", p.display()))
     };
-    write("fig-4-8-pcpg-output.svg", &analysis::fig_4_8(&trace, &open_loop))?;
-    write("fig-4-9-feedback-phase.svg", &analysis::fig_4_9(&trace, absolute.as_ref(), a.velocity))?;
-    let [tilt, vel] = analysis::fig_4_10(&trace, absolute.as_ref(), a.velocity);
+    write("fig-4-8-pcpg-output.svg", &analysis::fig_4_8(trace, &open_loop))?;
+    write("fig-4-9-feedback-phase.svg", &analysis::fig_4_9(trace, absolute.as_ref(), a.velocity))?;
+    let [tilt, vel] = analysis::fig_4_10(trace, absolute.as_ref(), a.velocity);
     write("fig-4-10-feedback-tilt.svg", &tilt)?;
     write("fig-4-10-feedback-velocity.svg", &vel)?;
-    write("fig-4-11-time-series.svg", &analysis::fig_4_11(&trace))?;
+    write("fig-4-11-time-series.svg", &analysis::fig_4_11(trace))?;
     let evaluate = |l: LinearPolicy| -> Result<EvalReport> {
         Ok(eval::evaluate(&gait, &sim, &fitted_task, &BalancePolicy::Linear(l), &plan)?.0)
     };
