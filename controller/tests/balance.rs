@@ -1,6 +1,6 @@
 //! The balance task: the walker's feedback pathways and ramps, the environment's episodes and
-//! rewards, the policy file, determinism of training, and the shipped policy against no
-//! feedback (rapier, the default engine).
+//! rewards, the policy file, determinism of training and of rounds, and the shipped policy
+//! against no feedback (rapier, the default engine).
 
 use controller::balance::env::{BalanceEnv, StateKind, TaskConfig, episode_rng};
 use controller::balance::eval::{EvalPlan, evaluate};
@@ -183,6 +183,47 @@ fn a_training_smoke_run_repeats_exactly_by_seed() {
     assert_eq!(a.policy, b.policy);
     let c = train::train_fqi(&gait(), &sim, &task, 4, 2, 7, None, |_| {}).expect("trains");
     assert_eq!(c.history.len(), 4);
+}
+
+#[test]
+fn rounds_from_scratch_repeat_exactly_by_seed_and_pass_each_fit_on_as_the_next_prior() {
+    use controller::balance::analysis::VelocitySource;
+    use controller::balance::rounds::{self, RoundsPlan};
+    let mut task = TaskConfig::project(StateKind::FourEstimated);
+    task.max_steps = 25;
+    let plan = RoundsPlan {
+        rounds: 2,
+        first_episodes: 2,
+        episodes: 2,
+        per_fit: 2,
+        fit: EvalPlan::standard(2, 0),
+        select: EvalPlan::standard(2, 100),
+        velocity: VelocitySource::Estimated,
+        seed: 5,
+    };
+    let sim = SimConfig::default();
+    let run = || {
+        let mut progress = Vec::new();
+        let all =
+            rounds::run(&gait(), &sim, &task, &plan, |r, p| progress.push((r, p.episodes)), |_| {}).expect("runs");
+        (all, progress)
+    };
+    let (a, progress) = run();
+    let (b, _) = run();
+    assert_eq!(progress, [(1, 2), (2, 2)]);
+    assert_eq!(a.len(), 2);
+    let outline = |rs: &[rounds::Round]| {
+        rs.iter()
+            .map(|r| {
+                let steps: Vec<usize> = r.trained.history.iter().map(|e| e.steps).collect();
+                (steps, r.fqi_select.mean_steps, r.fit_select.as_ref().map(|f| f.mean_steps), r.trained.policy.clone())
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(outline(&a), outline(&b));
+    // Round 2 collects its first episodes under round 1's fit: the same seed from scratch would
+    // have repeated round 1.
+    assert_ne!(a[0].trained.policy, a[1].trained.policy);
 }
 
 #[test]

@@ -144,6 +144,29 @@ pub fn evaluate(
     Ok((summarise(&outcomes, task.max_steps, task.feedback.ticks_per_step), outcomes))
 }
 
+/// Episodes `0..n` of `plan` under `policy`, traced, on every core: their outcomes and traces in
+/// episode order.
+pub fn traced(
+    gait: &Gait,
+    sim: &SimConfig,
+    task: &TaskConfig,
+    policy: &BalancePolicy,
+    plan: &EvalPlan,
+    n: usize,
+) -> Result<(Vec<EpisodeOutcome>, Vec<Vec<TraceRow>>), sim_backend::SimError> {
+    // One environment up front, so that a model that does not build says why.
+    drop(plan.env(gait, sim, task)?);
+    Ok((0..n as u64)
+        .into_par_iter()
+        .map_init(
+            // Every environment builds once the first did: same configuration.
+            || plan.env(gait, sim, task).ok(),
+            |env, k| env.as_mut().map(|env| episode(env, policy, plan, k, true)),
+        )
+        .flatten()
+        .unzip())
+}
+
 /// The summary of `outcomes`.
 pub fn summarise(outcomes: &[EpisodeOutcome], max_steps: usize, ticks_per_step: u32) -> EvalReport {
     let n = outcomes.len().max(1) as f64;

@@ -7,6 +7,8 @@
 //!   forces, for policies that must run on the robot;
 //! - [`policy`]: what sets the feedback (none, linear, learnt agents) and its versioned file;
 //! - [`train`]: the learning runs of Table 4.1, parallel and seeded;
+//! - [`rounds`]: learning from scratch in rounds of FQI and its linear fit, the best chosen on
+//!   held-out episodes;
 //! - [`eval`]: greedy evaluation over seeded, pushed, noisy episodes;
 //! - [`analysis`]: the thesis's Figs 4.8–4.11 and §4.3.1 regressions of a policy.
 
@@ -14,6 +16,7 @@ pub mod analysis;
 pub mod env;
 pub mod eval;
 pub mod policy;
+pub mod rounds;
 pub mod train;
 pub mod velocity;
 pub mod walker;

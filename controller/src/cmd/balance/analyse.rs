@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use controller::balance::env::{EpisodeOutcome, TaskConfig, TraceRow};
+use controller::balance::env::TaskConfig;
 use controller::balance::eval::{self, EvalPlan, EvalReport};
 use controller::balance::policy::{BalancePolicy, LinearPolicy, PolicyFile};
 use serde::Serialize;
@@ -47,7 +47,6 @@ pub struct AnalyseArgs {
 pub fn run(a: AnalyseArgs) -> Result<()> {
     use controller::balance::analysis;
     use controller::balance::walker::Walker;
-    use rayon::prelude::*;
     let path = a.policy.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_POLICY));
     let file = PolicyFile::load(&path)?;
     let gait = load_gait(&a.gait)?;
@@ -58,16 +57,7 @@ pub fn run(a: AnalyseArgs) -> Result<()> {
         bail!("--fit-episodes must be 1..=1000, got {}", a.fit_episodes);
     }
     // The episodes the fit reads, traced; the first is the one the figures show.
-    drop(plan.env(&gait, &sim, task)?);
-    let (outcomes, traces): (Vec<EpisodeOutcome>, Vec<Vec<TraceRow>>) = (0..a.fit_episodes as u64)
-        .into_par_iter()
-        .map_init(
-            // Every environment builds once the first did: same configuration.
-            || plan.env(&gait, &sim, task).ok(),
-            |env, k| env.as_mut().map(|env| eval::episode(env, &file.policy, &plan, k, true)),
-        )
-        .flatten()
-        .unzip();
+    let (outcomes, traces) = eval::traced(&gait, &sim, task, &file.policy, &plan, a.fit_episodes)?;
     let (outcome, trace) = (outcomes[0], &traces[0]);
     // The same walker without feedback, tick by tick, for Fig. 4.8.
     let mut open = Walker::new(gait.clone(), task.speed, task.start_phase_rad, task.feedback);
@@ -80,6 +70,7 @@ pub fn run(a: AnalyseArgs) -> Result<()> {
         open_loop.push((row.t_s, open.gait().network.output(1)));
     }
     let fitted_steps: usize = traces.iter().map(Vec::len).sum();
+    let on_fit_episodes = eval::summarise(&outcomes, task.max_steps, task.feedback.ticks_per_step);
     let (relative, absolute) = analysis::regressions(&traces, a.velocity);
     // The fitted policies read the velocity they were fitted on.
     let fitted_task = TaskConfig { state: a.velocity.state(), ..file.task.clone() };
@@ -120,6 +111,8 @@ pub fn run(a: AnalyseArgs) -> Result<()> {
         traced_fell: bool,
         fit_episodes: usize,
         fitted_steps: usize,
+        /// The analysed policy itself over the fitted episodes.
+        policy_on_fit_episodes: EvalReport,
         relative_regression: Option<analysis::Regression>,
         absolute_regression: Option<analysis::Regression>,
         relative_policy: Option<EvalReport>,
@@ -137,6 +130,7 @@ pub fn run(a: AnalyseArgs) -> Result<()> {
             traced_fell: outcome.fell,
             fit_episodes: a.fit_episodes,
             fitted_steps,
+            policy_on_fit_episodes: on_fit_episodes,
             relative_regression: relative,
             absolute_regression: absolute,
             relative_policy: relative_eval,

@@ -4,10 +4,11 @@
 mod analyse;
 mod eval;
 mod probe;
+mod rounds;
 mod search;
 mod train;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Subcommand, ValueEnum};
@@ -57,6 +58,9 @@ pub enum BalanceCommand {
     /// A policy analysed as the thesis does: one evaluation episode traced into Figs 4.8–4.11,
     /// the two linear regressions of §4.3.1, and those linear policies evaluated.
     Analyse(analyse::AnalyseArgs),
+    /// Learn from scratch in rounds: FQI (run 3), its linear fit, the fit as the next round's
+    /// prior; the best of all rounds chosen on held-out episodes, then evaluated.
+    Rounds(rounds::RoundsArgs),
 }
 
 /// The gait file, with the path in the error.
@@ -77,6 +81,7 @@ pub fn run(command: BalanceCommand) -> Result<()> {
         BalanceCommand::Search(a) => search::run(a),
         BalanceCommand::Probe(a) => probe::run(a),
         BalanceCommand::Analyse(a) => analyse::run(a),
+        BalanceCommand::Rounds(a) => rounds::run(a),
     }
 }
 
@@ -88,4 +93,23 @@ fn progress_bar(total: usize, message: String) -> indicatif::ProgressBar {
     );
     bar.set_message(message);
     bar
+}
+
+/// A training run's curve as `<stem>.curve.json` (the run's `meta`, every episode, the
+/// 150-episode windows) and its plot as `<stem>.curve.svg`; returns both paths.
+fn write_curve(
+    stem: &Path,
+    meta: impl Serialize,
+    history: &[controller::rl::curve::Episode],
+    title: &str,
+) -> Result<(PathBuf, PathBuf)> {
+    use controller::rl::curve;
+    let windows = curve::windows(history, 150);
+    let file = curve::CurveFile { run: meta, episodes: history, windows: &windows };
+    let json = stem.with_extension("curve.json");
+    std::fs::write(&json, serde_json::to_string(&file)?).with_context(|| format!("writing {}", json.display()))?;
+    let svg = stem.with_extension("curve.svg");
+    std::fs::write(&svg, curve::chart(title, &windows).to_svg(900.0, 450.0))
+        .with_context(|| format!("writing {}", svg.display()))?;
+    Ok((json, svg))
 }

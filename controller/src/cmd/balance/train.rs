@@ -7,11 +7,10 @@ use clap::Args;
 use controller::balance::env::{StateKind, TaskConfig};
 use controller::balance::policy::PolicyFile;
 use controller::balance::train::{self, Algo, RunSpec};
-use controller::rl::curve;
 use serde::Serialize;
 use sim_backend::engine::EngineKind;
 
-use super::{DEFAULT_GAIT, TaskChoice, load_gait, progress_bar, sim_config};
+use super::{DEFAULT_GAIT, TaskChoice, load_gait, progress_bar, sim_config, write_curve};
 
 /// `balance train`.
 #[derive(Args)]
@@ -121,7 +120,6 @@ pub fn run(a: TrainArgs) -> Result<()> {
     bar.finish_and_clear();
     let (best, to_250, _) = train::window_stats(&trained.history, &trained.wall_s, 150, 250.0);
     let (_, _, wall_1100) = train::window_stats(&trained.history, &trained.wall_s, 150, 1100.0);
-    let windows = curve::windows(&trained.history, 150);
     #[derive(Serialize)]
     struct Run<'a> {
         run: u32,
@@ -130,21 +128,12 @@ pub fn run(a: TrainArgs) -> Result<()> {
         seed: u64,
         task: &'a TaskConfig,
     }
-    let file = curve::CurveFile {
-        run: Run { run: a.run, algo: spec.algo, engine: a.engine, seed: a.seed, task: &spec.task },
-        episodes: &trained.history,
-        windows: &windows,
-    };
-    let curve_json = stem.with_extension("curve.json");
-    std::fs::write(&curve_json, serde_json::to_string(&file)?)
-        .with_context(|| format!("writing {}", curve_json.display()))?;
     let title = format!(
         "Run {} ({:?}, {:?}), seed {}: steps per episode, 150-episode windows",
         a.run, spec.algo, a.engine, a.seed
     );
-    let curve_svg = stem.with_extension("curve.svg");
-    std::fs::write(&curve_svg, curve::chart(&title, &windows).to_svg(900.0, 450.0))
-        .with_context(|| format!("writing {}", curve_svg.display()))?;
+    let run = Run { run: a.run, algo: spec.algo, engine: a.engine, seed: a.seed, task: &spec.task };
+    let (curve_json, curve_svg) = write_curve(&stem, run, &trained.history, &title)?;
     let policy_path = stem.with_extension("policy");
     let made_by = format!(
         "controller balance train --run {} --seed {} --episodes {} --engine {:?} --task {:?}{}{}",
