@@ -87,6 +87,9 @@ struct Summary {
     best_select: EvalReport,
     test: Option<EvalReport>,
     total_wall_s: f64,
+    /// Wall time to the end of the first round whose better candidate averaged the thesis's
+    /// best window (1100 steps) on the held-out episodes.
+    wall_s_to_1100: Option<f64>,
     policy: String,
 }
 
@@ -206,6 +209,14 @@ pub fn run(a: RoundsArgs) -> Result<()> {
         test,
         // The test is not part of learning; it is reported, not counted.
         total_wall_s: all.iter().map(|r| r.wall_s).sum(),
+        wall_s_to_1100: all
+            .iter()
+            .scan(0.0, |wall, r| {
+                *wall += r.wall_s;
+                Some((*wall, r.best().1.mean_steps))
+            })
+            .find(|(_, steps)| *steps >= 1100.0)
+            .map(|(wall, _)| wall),
         policy: path.display().to_string(),
     };
     eprintln!(
