@@ -48,6 +48,16 @@ pub struct LinearPolicy {
     pub previous_feedback: f64,
 }
 
+impl LinearPolicy {
+    /// A relative policy's fixed point with the robot upright and still at phase `phase_rad`:
+    /// the feedback at which it stops changing, `None` for an absolute policy or one that does
+    /// not pull the feedback back (a previous-feedback coefficient not in (−2, 0)).
+    pub fn settles_at(&self, phase_rad: f64) -> Option<f64> {
+        let pull = self.previous_feedback;
+        (self.relative && pull < 0.0 && pull > -2.0).then(|| -(self.bias + self.phase * phase_rad) / pull)
+    }
+}
+
 /// A learnt linear SARSA agent's greedy policy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SarsaPolicy {
@@ -248,5 +258,25 @@ impl Actor {
             BalancePolicy::Fqi(q) => Some(q.greedy(obs.as_slice(), rng)),
             BalancePolicy::None | BalancePolicy::Linear(_) => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LinearPolicy;
+
+    #[test]
+    fn a_relative_policy_settles_where_its_change_vanishes() {
+        let l =
+            LinearPolicy { relative: true, bias: -0.03, phase: -0.002, previous_feedback: -0.06, ..Default::default() };
+        // Iterated from 0 at phase π, F ← F + b + c·π + p·F converges to −(b + c·π)/p.
+        let mut f = 0.0;
+        for _ in 0..2000 {
+            f += l.bias + l.phase * std::f64::consts::PI + l.previous_feedback * f;
+        }
+        let settles = l.settles_at(std::f64::consts::PI).expect("a stable relative policy");
+        assert!((settles - f).abs() < 1e-9 && (settles + 0.6047).abs() < 1e-3, "{settles} vs {f}");
+        assert_eq!(LinearPolicy { relative: false, ..l.clone() }.settles_at(0.0), None);
+        assert_eq!(LinearPolicy { previous_feedback: 0.01, ..l }.settles_at(0.0), None);
     }
 }

@@ -70,6 +70,10 @@ struct RoundLine<'a> {
     fqi_on_fit: &'a EvalReport,
     fqi_select: &'a EvalReport,
     fit_select: Option<&'a EvalReport>,
+    /// The fit's coefficients.
+    fit: Option<&'a controller::balance::policy::LinearPolicy>,
+    /// The feedback the fit settles at, upright and still at mid-cycle (phase π).
+    fit_settles_at: Option<f64>,
     wall_s: f64,
     total_wall_s: f64,
 }
@@ -151,6 +155,10 @@ pub fn run(a: RoundsArgs) -> Result<()> {
             if let Some((_, fit)) = &r.fit {
                 save(fit, dir.join("fit.policy"), &format!("round {}, relative fit", r.round))?;
             }
+            let linear = match &r.fit {
+                Some((_, controller::balance::policy::BalancePolicy::Linear(l))) => Some(l),
+                _ => None,
+            };
             let (best, _, _) = train::window_stats(&r.trained.history, &r.trained.wall_s, 150, 250.0);
             let line = RoundLine {
                 round: r.round,
@@ -159,6 +167,8 @@ pub fn run(a: RoundsArgs) -> Result<()> {
                 fqi_on_fit: &r.fqi_on_fit,
                 fqi_select: &r.fqi_select,
                 fit_select: r.fit_select.as_ref(),
+                fit: linear,
+                fit_settles_at: linear.and_then(|l| l.settles_at(std::f64::consts::PI)),
                 wall_s: r.wall_s,
                 total_wall_s,
             };
