@@ -241,15 +241,18 @@ fn window_statistics_follow_the_thesis_measure() {
 #[test]
 fn the_shipped_policies_walk_further_than_no_feedback_at_150_percent() {
     // rapier, 1 ms: 16 s episodes, two seeds each, with noise and no push. The tuned constant,
-    // and the linear fit of a learnt policy that reads the estimated lateral velocity.
-    let fit = PolicyFile::load(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2/balance-policy-fit.bin"),
-    )
-    .expect("the shipped fit loads");
-    assert_eq!(fit.task.state, StateKind::FourEstimated);
+    // and the linear fits of two learnt policies (one learnt from scratch) that read the
+    // estimated lateral velocity.
+    let load = |name: &str| {
+        let file =
+            PolicyFile::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hoap2").join(name))
+                .expect("the shipped policy loads");
+        assert_eq!(file.task.state, StateKind::FourEstimated, "{name}");
+        file
+    };
     let plan = EvalPlan { push: None, ..EvalPlan::standard(2, 3) };
     let sim = SimConfig::default();
-    for file in [shipped(), fit] {
+    for file in [shipped(), load("balance-policy-fit.bin"), load("balance-policy-scratch.bin")] {
         let mut task = file.task.clone();
         task.max_steps = 250;
         let (policy, _) = evaluate(&gait(), &sim, &task, &file.policy, &plan).expect("evaluates");

@@ -11,7 +11,7 @@ use controller::balance::policy::{BalancePolicy, LinearPolicy, PolicyFile};
 use serde::Serialize;
 use sim_backend::engine::EngineKind;
 
-use super::{DEFAULT_GAIT, DEFAULT_POLICY, load_gait, sim_config};
+use super::{DEFAULT_GAIT, DEFAULT_POLICY, command_line, load_gait, sim_config};
 
 /// `balance analyse`.
 #[derive(Args)]
@@ -91,7 +91,7 @@ pub fn run(a: AnalyseArgs) -> Result<()> {
     let relative_eval = relative.as_ref().map(|r| evaluate(analysis::relative_policy(r))).transpose()?;
     let absolute_eval = absolute.as_ref().map(|r| evaluate(analysis::absolute_policy(r))).transpose()?;
     // The two linear policies as policy files, for `balance eval --policy` in either engine.
-    let made_by = std::env::args().collect::<Vec<_>>().join(" ");
+    let made_by = command_line();
     for (name, policy) in [
         ("relative.policy", relative.as_ref().map(analysis::relative_policy)),
         ("absolute.policy", absolute.as_ref().map(analysis::absolute_policy)),

@@ -113,3 +113,9 @@ fn write_curve(
         .with_context(|| format!("writing {}", svg.display()))?;
     Ok((json, svg))
 }
+
+/// This command line as a policy file records how it was made: `controller` and the arguments,
+/// whatever path the binary ran from.
+fn command_line() -> String {
+    std::iter::once("controller".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ")
+}

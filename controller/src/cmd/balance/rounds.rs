@@ -14,7 +14,7 @@ use controller::balance::train::{self, Algo, RunSpec};
 use serde::Serialize;
 use sim_backend::engine::EngineKind;
 
-use super::{DEFAULT_GAIT, TaskChoice, load_gait, progress_bar, sim_config, write_curve};
+use super::{DEFAULT_GAIT, TaskChoice, command_line, load_gait, progress_bar, sim_config, write_curve};
 
 /// `balance rounds`.
 #[derive(Args)]
@@ -125,7 +125,7 @@ pub fn run(a: RoundsArgs) -> Result<()> {
     let gait = load_gait(&a.gait)?;
     let sim = sim_config(a.engine, spec.physics_ms);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let made_by = std::env::args().collect::<Vec<_>>().join(" ");
+    let made_by = command_line();
     let save = |policy: &controller::balance::policy::BalancePolicy, path: PathBuf, what: &str| -> Result<()> {
         let file = PolicyFile { task: task.clone(), policy: policy.clone(), made_by: format!("{made_by} ({what})") };
         Ok(file.save(&path)?)
