@@ -21,16 +21,17 @@ async fn commands_are_interpolated_applied_and_streamed() {
     c.send(&knee_command(1, 0.04, 16_000)).await.expect("send");
     let (before, first) = frames_until(&mut c, before_send, |f| f.last_command_seq == 1).await;
     let knee_at_first = first.joint_target_rad[Joint::LlegJoint4];
-    // The loop took the command in one of the cycles since the last frame without it, and
+    // The loop took the command in one of the periods since the last frame without it, and
     // has made a whole number of one-sixteenth steps since. Under load the relay may skip
-    // frames, so the count comes from the frames' sequence numbers, not from wall time.
+    // frames and the loop may overrun, so the count comes from the frames' sequence numbers and
+    // overrun counters, not from wall time.
     let steps = knee_at_first / 0.0025;
     assert!(
         (steps - steps.round()).abs() < 1e-9
             && steps.round() >= 1.0
-            && steps.round() <= (first.seq - before.seq) as f64,
-        "the first frame with the command shows {steps} steps of one sixteenth, {} cycles after the last frame without it",
-        first.seq - before.seq
+            && steps.round() <= periods_between(&before, &first) as f64,
+        "the first frame with the command shows {steps} steps of one sixteenth, {} periods after the last frame without it",
+        periods_between(&before, &first)
     );
     let mut prev = first;
     let mut ramp = vec![knee_at_first];
@@ -38,10 +39,13 @@ async fn commands_are_interpolated_applied_and_streamed() {
         let f = next_frame(&mut c).await;
         assert!(f.seq > prev.seq, "frames arrive in order");
         let step = f.joint_target_rad[Joint::LlegJoint4] - prev.joint_target_rad[Joint::LlegJoint4];
-        // Between frames the loop made (f.seq − prev.seq) cycles of 0.0025 rad.
+        // Between frames the loop made one step of 0.0025 rad per period, up to the goal.
+        let expected =
+            (0.0025 * periods_between(&prev, &f) as f64).min(0.04 - prev.joint_target_rad[Joint::LlegJoint4]);
         assert!(
-            (step - 0.0025 * (f.seq - prev.seq) as f64).abs() < 1e-9,
-            "step {step} over {} cycles",
+            (step - expected).abs() < 1e-9,
+            "step {step} over {} periods ({} frames)",
+            periods_between(&prev, &f),
             f.seq - prev.seq
         );
         ramp.push(f.joint_target_rad[Joint::LlegJoint4]);
@@ -77,12 +81,13 @@ async fn targets_outside_the_limits_never_leave_the_client() {
     c.send(&knee_command(2, 0.2, 0)).await.expect("in limits");
     // Stale sequence numbers are refused by the server.
     c.send(&knee_command(2, 0.1, 0)).await.expect("send");
-    // The speed limit holds: 0.2 rad at 5 rad/s takes 40 cycles (within the 50 ms watchdog).
-    // No frame shows the knee more than 5 mrad per cycle beyond the one before, counting
-    // cycles by sequence number (a loaded relay may skip frames).
+    // The speed limit holds: 0.2 rad at 5 rad/s takes 40 periods (within the 50 ms watchdog).
+    // No frame shows the knee more than 5 mrad per period beyond the one before, counting
+    // periods by sequence number and overruns (a loaded relay may skip frames, a loaded loop
+    // may overrun).
     let deadline = tokio::time::Instant::now() + T;
     let mut stale_refused = false;
-    let mut cycles = 0;
+    let mut periods = 0;
     while !stale_refused || (prev.joint_target_rad[Joint::LlegJoint4] - 0.2).abs() > 1e-12 {
         match tokio::time::timeout_at(deadline, c.recv()).await.expect("the knee reaches 0.2 rad").expect("open") {
             ServerMsg::Error(e) => {
@@ -92,23 +97,23 @@ async fn targets_outside_the_limits_never_leave_the_client() {
             ServerMsg::Frame(f) => {
                 let moved = f.joint_target_rad[Joint::LlegJoint4] - prev.joint_target_rad[Joint::LlegJoint4];
                 assert!(
-                    moved <= 0.005 * (f.seq - prev.seq) as f64 + 1e-12,
-                    "moved {moved} rad in {} cycles",
-                    f.seq - prev.seq
+                    moved <= 0.005 * periods_between(&prev, &f) as f64 + 1e-12,
+                    "moved {moved} rad in {} periods",
+                    periods_between(&prev, &f)
                 );
                 assert!(
                     f.joint_target_rad[Joint::LlegJoint4] <= 0.2 + 1e-12,
                     "the stale 0.1 rad never applies, nor more"
                 );
                 if prev.joint_target_rad[Joint::LlegJoint4] < 0.2 - 1e-12 {
-                    cycles += f.seq - prev.seq;
+                    periods += periods_between(&prev, &f);
                 }
                 prev = f;
             }
             _ => {}
         }
     }
-    assert!(cycles >= 40, "reached 0.2 rad within {cycles} cycles");
+    assert!(periods >= 40, "reached 0.2 rad within {periods} periods");
 }
 
 /// Reads frames until one satisfies `pred`; returns it with the last frame before it

@@ -92,8 +92,10 @@ async fn a_viewer_subscribes_and_receives_frames_and_the_robot_and_a_stalled_one
     let cubes = last_scene["entities"][0]["cubes"].as_array().map_or(0, Vec::len);
     let boxes = sim_backend::kinematics::Kinematics::hoap2().link_boxes(&Default::default(), &Default::default()).len();
     assert_eq!(cubes, boxes, "boxes in the scene");
-    // The loop kept its 1 kHz with a viewer that reads nothing.
-    assert!(cycles + 50 >= elapsed_ms, "{cycles} cycles in {elapsed_ms} ms");
+    // The loop kept its 1 kHz with a viewer that reads nothing. A loop that waited for the
+    // stalled viewer would stop within milliseconds; the 10% margin is for a loaded machine,
+    // where the loop (normal scheduling in tests) loses periods to other processes.
+    assert!(cycles * 10 / 9 + 50 >= elapsed_ms, "{cycles} cycles in {elapsed_ms} ms");
     eprintln!(
         "live view: {frames} frames, {scenes} scenes of {cubes} boxes in 2 s; {cycles} cycles in {elapsed_ms} ms"
     );

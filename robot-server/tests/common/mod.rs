@@ -60,6 +60,13 @@ pub async fn next_frame(c: &mut Client) -> SensorFrame {
     }
 }
 
+/// Loop periods from frame `a` to frame `b`. Each cycle publishes one frame, but a cycle after an
+/// overrun stands for several periods (and its interpolation makes as many steps), so the count is
+/// the frames' sequence numbers plus the periods skipped between them.
+pub fn periods_between(a: &SensorFrame, b: &SensorFrame) -> u64 {
+    (b.seq - a.seq) + (b.health.overruns - a.health.overruns)
+}
+
 /// Reads until a message satisfies `pred`; panics after `timeout`.
 pub async fn wait_for<T>(c: &mut Client, timeout: Duration, mut pred: impl FnMut(&ServerMsg) -> Option<T>) -> T {
     let deadline = Instant::now() + timeout;
