@@ -18,7 +18,7 @@ use sim_backend::SimConfig;
 use super::analysis::{self, Regression, VelocitySource};
 use super::env::TaskConfig;
 use super::eval::{self, EvalPlan, EvalReport};
-use super::policy::BalancePolicy;
+use super::policy::{BalancePolicy, LinearPolicy};
 use super::train::{self, Progress, Trained};
 use crate::pcpg::gait::Gait;
 
@@ -63,7 +63,7 @@ pub struct Round {
     /// The greedy FQI policy on the fit episodes.
     pub fqi_on_fit: EvalReport,
     /// The relative regression (`None` if singular) and its policy.
-    pub fit: Option<(Regression, BalancePolicy)>,
+    pub fit: Option<(Regression, LinearPolicy)>,
     /// The greedy FQI policy on the selection episodes.
     pub fqi_select: EvalReport,
     /// The fit on the selection episodes.
@@ -81,11 +81,11 @@ impl Round {
         }
     }
 
-    /// The policy of `candidate`.
-    pub fn policy(&self, candidate: Candidate) -> &BalancePolicy {
+    /// The policy of `candidate` (the greedy FQI policy if the round has no fit).
+    pub fn policy(&self, candidate: Candidate) -> BalancePolicy {
         match (candidate, &self.fit) {
-            (Candidate::Fit, Some((_, p))) => p,
-            _ => &self.trained.policy,
+            (Candidate::Fit, Some((_, p))) => BalancePolicy::Linear(p.clone()),
+            _ => self.trained.policy.clone(),
         }
     }
 }
@@ -143,17 +143,19 @@ pub fn run(
     let mut rounds: Vec<Round> = Vec::with_capacity(plan.rounds);
     for r in 1..=plan.rounds {
         let t0 = std::time::Instant::now();
-        let prior = rounds.last().and_then(|last| last.fit.as_ref()).map(|(_, p)| p);
+        let prior = rounds.last().and_then(|last| last.fit.as_ref()).map(|(_, p)| BalancePolicy::Linear(p.clone()));
         let episodes = if r == 1 { plan.first_episodes } else { plan.episodes };
-        let trained = train::train_fqi(gait, sim, task, episodes, plan.per_fit, plan.seed, prior, |p| progress(r, p))?;
+        let trained =
+            train::train_fqi(gait, sim, task, episodes, plan.per_fit, plan.seed, prior.as_ref(), |p| progress(r, p))?;
         let (outcomes, traces) = eval::traced(gait, sim, task, &trained.policy, &plan.fit, plan.fit.episodes)?;
         let fqi_on_fit = eval::summarise(&outcomes, task.max_steps, task.feedback.ticks_per_step);
-        let fit = analysis::regressions(&traces, plan.velocity)
-            .0
-            .map(|reg| (reg.clone(), BalancePolicy::Linear(analysis::relative_policy(&reg))));
+        let fit =
+            analysis::regressions(&traces, plan.velocity).0.map(|reg| (reg.clone(), analysis::relative_policy(&reg)));
         let fqi_select = eval::evaluate(gait, sim, task, &trained.policy, &plan.select)?.0;
-        let fit_select =
-            fit.as_ref().map(|(_, p)| eval::evaluate(gait, sim, task, p, &plan.select).map(|r| r.0)).transpose()?;
+        let fit_select = fit
+            .as_ref()
+            .map(|(_, p)| eval::evaluate(gait, sim, task, &BalancePolicy::Linear(p.clone()), &plan.select).map(|r| r.0))
+            .transpose()?;
         let round =
             Round { round: r, trained, fqi_on_fit, fit, fqi_select, fit_select, wall_s: t0.elapsed().as_secs_f64() };
         finished(&round);
@@ -193,7 +195,7 @@ mod tests {
     }
 
     fn round(round: usize, fqi: f64, fit: Option<f64>) -> Round {
-        let linear = BalancePolicy::Linear(Default::default());
+        let linear = LinearPolicy::default();
         let regression = Regression {
             regressors: vec![],
             intercept: 0.0,

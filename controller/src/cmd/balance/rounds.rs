@@ -152,13 +152,10 @@ pub fn run(a: RoundsArgs) -> Result<()> {
             let title = format!("Round {} (FQI, {:?}), seed {}: steps per episode", r.round, a.engine, a.seed);
             write_curve(&dir.join("fqi"), meta, &r.trained.history, &title)?;
             save(&r.trained.policy, dir.join("fqi.policy"), &format!("round {}, greedy FQI", r.round))?;
-            if let Some((_, fit)) = &r.fit {
-                save(fit, dir.join("fit.policy"), &format!("round {}, relative fit", r.round))?;
+            if r.fit.is_some() {
+                save(&r.policy(Candidate::Fit), dir.join("fit.policy"), &format!("round {}, relative fit", r.round))?;
             }
-            let linear = match &r.fit {
-                Some((_, controller::balance::policy::BalancePolicy::Linear(l))) => Some(l),
-                _ => None,
-            };
+            let linear = r.fit.as_ref().map(|(_, l)| l);
             let (best, _, _) = train::window_stats(&r.trained.history, &r.trained.wall_s, 150, 250.0);
             let line = RoundLine {
                 round: r.round,
@@ -200,7 +197,7 @@ pub fn run(a: RoundsArgs) -> Result<()> {
     }
     let (index, candidate) = rounds::best(&all).context("at least one round ran")?;
     let chosen = &all[index];
-    let policy = chosen.policy(candidate);
+    let policy = &chosen.policy(candidate);
     let path = a.out.join("best.policy");
     save(policy, path.clone(), &format!("round {}, {candidate:?}", chosen.round))?;
     let t0 = std::time::Instant::now();
