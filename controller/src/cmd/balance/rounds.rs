@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use controller::balance::analysis::VelocitySource;
 use controller::balance::eval::{self, EvalPlan, EvalReport};
-use controller::balance::policy::PolicyFile;
+use controller::balance::policy::{BalancePolicy, PolicyFile};
 use controller::balance::rounds::{self, Candidate, Round, RoundsPlan};
 use controller::balance::train::{self, Algo, RunSpec};
 use serde::Serialize;
@@ -126,7 +126,7 @@ pub fn run(a: RoundsArgs) -> Result<()> {
     let sim = sim_config(a.engine, spec.physics_ms);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let made_by = command_line();
-    let save = |policy: &controller::balance::policy::BalancePolicy, path: PathBuf, what: &str| -> Result<()> {
+    let save = |policy: &BalancePolicy, path: PathBuf, what: &str| -> Result<()> {
         let file = PolicyFile { task: task.clone(), policy: policy.clone(), made_by: format!("{made_by} ({what})") };
         Ok(file.save(&path)?)
     };
@@ -152,10 +152,11 @@ pub fn run(a: RoundsArgs) -> Result<()> {
             let title = format!("Round {} (FQI, {:?}), seed {}: steps per episode", r.round, a.engine, a.seed);
             write_curve(&dir.join("fqi"), meta, &r.trained.history, &title)?;
             save(&r.trained.policy, dir.join("fqi.policy"), &format!("round {}, greedy FQI", r.round))?;
-            if r.fit.is_some() {
-                save(&r.policy(Candidate::Fit), dir.join("fit.policy"), &format!("round {}, relative fit", r.round))?;
-            }
             let linear = r.fit.as_ref().map(|(_, l)| l);
+            if let Some(l) = linear {
+                let fit = BalancePolicy::Linear(l.clone());
+                save(&fit, dir.join("fit.policy"), &format!("round {}, relative fit", r.round))?;
+            }
             let (best, _, _) = train::window_stats(&r.trained.history, &r.trained.wall_s, 150, 250.0);
             let line = RoundLine {
                 round: r.round,
